@@ -1,0 +1,121 @@
+"""Buoy hydrostatics and hydrodynamics (spec sections 2.3-2.6, paper Table I).
+
+Pure compiled functions over the packed parameter vector ``p`` (see :mod:`uavbuoy_gym.layout`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from uavbuoy_gym.layout import (
+    P_A11,
+    P_A33,
+    P_B11,
+    P_B33,
+    P_CS1,
+    P_CS2,
+    P_FRAME_AUTHORS,
+    P_HB,
+    P_HEAVE_COPY,
+    P_ITTC,
+    P_LB,
+    P_MB,
+    P_NU,
+    P_PITCH_LIMIT,
+    P_RE_MIN,
+    P_RHO,
+)
+
+
+@njit(cache=True)
+def buoy_pitch(theta_w: float, p: np.ndarray) -> float:
+    """Buoy pitch from the wave slope, eq_buoy_tilt_angle, clipped as the model does (rad)."""
+    lim = p[P_PITCH_LIMIT]
+    return min(max(theta_w, -lim), lim)
+
+
+@njit(cache=True)
+def immersion(zeta: float, z_b: float, p: np.ndarray) -> tuple[float, float]:
+    """Immersed volume and wetted area of the cuboid, taken vertically at its centre.
+
+    Returns ``(V_im, A_wt)``: V_im = l_b h_b clip(zeta - z_b, -h_b/2, h_b/2) + l_b h_b^2/2
+    in [0, V_b] (m^3), and A_wt = l_b h_b + 2 l_b d with the immersed depth
+    d = clip(zeta - z_b + h_b/2, 0, h_b): the bottom and the two long sides (m^2).
+    """
+    lb = p[P_LB]
+    hb = p[P_HB]
+    half = hb / 2.0
+    v_im = lb * hb * min(max(zeta - z_b, -half), half) + lb * hb * hb / 2.0
+    depth = min(max(zeta - z_b + half, 0.0), hb)
+    return v_im, lb * hb + 2.0 * lb * depth
+
+
+@njit(cache=True)
+def ittc57(reynolds: float) -> float:
+    """ITTC-57 friction line C_F = 0.075 / (log10 Re - 2)^2 (-)."""
+    d = math.log10(reynolds) - 2.0
+    return 0.075 / (d * d)
+
+
+@njit(cache=True)
+def skin_friction_coefficient(speed: float, p: np.ndarray) -> float:
+    """ITTC-57 coefficient at a relative speed, Re = l_b |v| / nu clamped below (-)."""
+    return ittc57(max(p[P_LB] / p[P_NU] * abs(speed), p[P_RE_MIN]))
+
+
+@njit(cache=True)
+def added_mass_earth(theta_b: float, p: np.ndarray) -> tuple[float, float, float]:
+    """Buoy inertia with added mass in the earth frame, R M'_b R^T (spec 2.5).
+
+    Returns ``(M_b11, M_b22, M_b12)`` (kg).
+    """
+    m11 = p[P_MB] + p[P_A11]
+    m22 = p[P_MB] + p[P_A33]
+    s = math.sin(theta_b)
+    c = math.cos(theta_b)
+    return (
+        m22 * s * s + m11 * c * c,
+        m11 * s * s + m22 * c * c,
+        math.sin(2.0 * theta_b) * (m22 - m11) / 2.0,
+    )
+
+
+@njit(cache=True)
+def damping_earth(
+    theta_b: float, eta_x: float, eta_z: float, wetted_area: float, p: np.ndarray
+) -> tuple[float, float, float]:
+    """Radiation plus skin-friction damping in the earth frame, R D'_b R^T (eq_buoy_body_damping).
+
+    ``eta_x, eta_z`` are the buoy's velocity relative to the water in the earth frame (m/s).
+    Returns ``(D_11, D_22, D_12)`` (N s/m). The switches in ``p`` select the model's
+    rotation, friction line and heave selector (spec 2.6, 11.9, 11.11).
+    """
+    s = math.sin(theta_b)
+    c = math.cos(theta_b)
+    if p[P_FRAME_AUTHORS] > 0.5:
+        nu_x = c * eta_x + s * eta_z
+        nu_z = -s * eta_x + c * eta_z
+        re_x, re_z = eta_x, eta_z  # the model takes Re from earth-frame components
+    else:
+        nu_x = c * eta_x - s * eta_z
+        nu_z = s * eta_x + c * eta_z
+        re_x, re_z = nu_x, nu_z
+    if p[P_ITTC] > 0.5:
+        cs_x = skin_friction_coefficient(re_x, p)
+        cs_z = skin_friction_coefficient(re_z, p)
+    else:
+        cs_x = p[P_CS1]
+        cs_z = p[P_CS2]
+    half_rho = 0.5 * p[P_RHO]
+    ds_x = abs(nu_x) * wetted_area * half_rho * cs_x
+    ds_z = abs(nu_z) * wetted_area * half_rho * cs_z
+    d_x = ds_x + p[P_B11]
+    d_z = (ds_x if p[P_HEAVE_COPY] > 0.5 else ds_z) + p[P_B33]
+    return (
+        d_z * s * s + d_x * c * c,
+        d_x * s * s + d_z * c * c,
+        math.sin(2.0 * theta_b) * (d_z - d_x) / 2.0,
+    )

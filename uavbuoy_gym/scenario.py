@@ -1,0 +1,252 @@
+"""Scenarios: sea, setpoint profile, duration, physics profile and initial conditions, read from
+YAML and validated through the dataclasses (unknown keys, wrong types and impossible values
+fail with the dotted key).
+
+The initial conditions follow the authors' model (spec section 8): the buoy at rest relative to
+the water at its design immersion, the cable at alpha_0, the UAV pitched to the authors' trim
+guess and holding the matching thrust.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import yaml
+from pydantic import Field, TypeAdapter, ValidationError, model_validator
+from pydantic.dataclasses import dataclass
+
+from uavbuoy_gym.hydro import immersion, skin_friction_coefficient
+from uavbuoy_gym.layout import pack_plant
+from uavbuoy_gym.params import STRICT, Finite, NonNegative, PlantParams, Positive, profile
+from uavbuoy_gym.sea import Sea, pack_sea, sea_kinematics
+from uavbuoy_gym.setpoint import SpeedProfile
+
+__all__ = [
+    "ConfigError",
+    "InitialConditions",
+    "Scenario",
+    "load_scenario",
+    "max_tow_speed",
+    "scenario_from_dict",
+]
+
+
+class ConfigError(ValueError):
+    """A configuration file or mapping that cannot be used; the message names the key."""
+
+
+@dataclass(frozen=True, config=STRICT)
+class InitialConditions:
+    """State at t = 0 (spec section 8)."""
+
+    x_b: Finite = 0.0  # buoy x (m)
+    # buoy centre above the local surface: h_b/2 - h_b/4, the design immersion (m)
+    buoy_height_above_surface: Finite = 0.0625
+    alpha: Annotated[float, Field(gt=0.0, lt=math.pi / 2)] = math.pi / 4  # alpha_0 (rad)
+    alpha_dot: Finite = 0.0  # (rad/s)
+    omega_u: Finite = 0.0  # UAV pitch rate (rad/s)
+    # theta_u(0) = atan2(V D cos a0, V D sin a0 + m_u g cos a0): the pitch that balances a drag
+    # D V along the cable with the weight (the authors' Theta0, V = 5 m/s, D = D_x = 4 N s/m)
+    trim_speed: NonNegative = 5.0  # V in Theta0 (m/s)
+    trim_damping: NonNegative = 4.0  # D in Theta0 (N s/m)
+
+
+@dataclass(frozen=True, config=STRICT)
+class Scenario:
+    """One simulation case."""
+
+    name: str
+    description: str = ""
+    profile: str = "default"  # physics profile the plant came from
+    plant: PlantParams = PlantParams()
+    sea: Sea = Sea()
+    setpoint: SpeedProfile = SpeedProfile()
+    duration: Positive = 60.0  # (s)
+    initial: InitialConditions = InitialConditions()
+    # UAV height reference above the mean level; None: z_b(0) - H + l sin(alpha_0) (m)
+    altitude_reference: Finite | None = None
+
+    @model_validator(mode="after")
+    def _physical(self) -> Scenario:
+        vmax = max_tow_speed(self.plant)
+        for i, v in enumerate(self.setpoint.speeds):
+            if v > vmax:
+                raise ValueError(
+                    f"setpoint.speeds[{i}] = {v} m/s is beyond what the thrust limit can tow "
+                    f"(allowed: 0 to {vmax:.2f} m/s for thrust_max = "
+                    f"{self.plant.actuators.thrust_max} N)"
+                )
+        if self.duration < self.plant.options.dt:
+            raise ValueError(
+                f"duration ({self.duration} s) is shorter than one physics step "
+                f"({self.plant.options.dt} s)"
+            )
+        return self
+
+    # --- derived quantities ----------------------------------------------------------
+    @property
+    def n_steps(self) -> int:
+        """Physics steps in the run."""
+        return int(round(self.duration / self.plant.options.dt))
+
+    def packed_sea(self) -> np.ndarray:
+        """The sea for the kernels."""
+        return pack_sea(self.sea, self.plant.water.gravity, self.plant.options.stokes_drift_height)
+
+    def stokes_drift(self) -> np.ndarray:
+        """Per-component Stokes drift (m/s)."""
+        return self.packed_sea()[:, 5]
+
+    def setpoint_offsets(self) -> tuple[float, float]:
+        """(water velocity removed before the reference filter, velocity added after) (m/s).
+
+        The model removes the current and all Stokes drift and adds back the current and the
+        first component's drift only (spec 3.1) under ``setpoint_drops_second_stokes``.
+        """
+        drift = self.stokes_drift()
+        removed = self.sea.current + float(drift.sum())
+        if self.plant.options.setpoint_drops_second_stokes:
+            added = self.sea.current + (float(drift[0]) if len(drift) else 0.0)
+        else:
+            added = removed
+        return removed, added
+
+    def initial_buoy(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """``(q0, q0_dot)``: buoy on the surface at rest relative to the water (spec 8)."""
+        p = self.plant
+        h = p.water.mean_level
+        waves = self.packed_sea()
+        ic = self.initial
+        zeta0, _, _, _ = sea_kinematics(waves, self.sea.current, ic.x_b, h, 0.0, h)
+        z_b = zeta0 + ic.buoy_height_above_surface
+        # the water velocity at the surface point (z = H, no decay), as the authors' .m does
+        _, vx, vz, _ = sea_kinematics(waves, self.sea.current, ic.x_b, h, 0.0, h)
+        return (ic.x_b, z_b, ic.alpha), (vx, vz, ic.alpha_dot)
+
+    def initial_pitch_and_thrust(self) -> tuple[float, float]:
+        """(theta_u(0) in rad, the thrust W_0 = m_u g / cos theta_u(0) in N)."""
+        ic = self.initial
+        p = self.plant
+        w = p.uav.mass * p.water.gravity
+        drag = ic.trim_speed * ic.trim_damping
+        theta = math.atan2(drag * math.cos(ic.alpha), drag * math.sin(ic.alpha) + w * math.cos(ic.alpha))
+        return theta, w / math.cos(theta)
+
+    def altitude_ref(self) -> float:
+        """UAV height reference above the mean level (m)."""
+        if self.altitude_reference is not None:
+            return self.altitude_reference
+        (_, z_b, al), _ = self.initial_buoy()
+        # the model: zu_bar = X0_b(2) + l sin(45 deg), with X0_b(2) the absolute buoy height
+        return (z_b + self.plant.cable.length * math.sin(al)) - self.plant.water.mean_level
+
+    def with_profile(self, name: str) -> Scenario:
+        """The same case under another physics profile (the plant overrides are kept only
+        for Table I values, not for the profile switches)."""
+        base = profile(name)
+        plant = dataclasses.replace(self.plant, options=base.options)
+        return dataclasses.replace(self, profile=name, plant=plant)
+
+
+def max_tow_speed(plant: PlantParams) -> float:
+    """Highest speed whose steady water drag the thrust limit can overcome (m/s).
+
+    Drag at design immersion (the hydrostatic draft m_b / (rho l_b h_b)) with the plant's
+    skin friction: F(V) = b_11 V + 0.5 rho A_wt C_S(V) V^2 = thrust_max, solved by bisection.
+    """
+    p = pack_plant(plant)
+    b = plant.buoy
+    h = plant.water.mean_level
+    draft = b.mass / (plant.water.density * b.waterplane_area)
+    _, wetted = immersion(h, h + b.height / 2.0 - draft, p)
+
+    def drag(v: float) -> float:
+        cs = skin_friction_coefficient(v, p) if plant.options.friction_law == "ittc" else (
+            b.skin_friction_coefficients[0]
+        )
+        return b.radiation_damping_surge * v + 0.5 * plant.water.density * wetted * cs * v * v
+
+    lo, hi = 0.0, 1.0
+    while drag(hi) < plant.actuators.thrust_max:
+        hi *= 2.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if drag(mid) < plant.actuators.thrust_max else (lo, mid)
+    return lo
+
+
+# ----------------------------------------------------------------------------------------
+# loading
+
+def _merge(base: dict[str, Any], over: dict[str, Any], path: str) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in over.items():
+        where = f"{path}.{key}" if path else key
+        if key not in base:
+            allowed = ", ".join(sorted(base))
+            raise ConfigError(f"{where}: unknown key; allowed: {allowed}")
+        if isinstance(base[key], dict) and isinstance(value, dict):
+            out[key] = _merge(base[key], value, where)
+        else:
+            out[key] = value
+    return out
+
+
+def format_validation_error(err: ValidationError, prefix: str = "") -> str:
+    """One line per problem: the dotted key, what is wrong and the offending value."""
+    lines = []
+    for e in err.errors(include_url=False):
+        loc = ".".join(str(x) for x in e["loc"] if not str(x).startswith("function-"))
+        key = ".".join(x for x in (prefix, loc) if x) or "(top level)"
+        msg = e["msg"].removeprefix("Value error, ")
+        if e["type"] == "extra_forbidden":
+            msg = "unknown key"
+        shown = "" if e["type"] in ("extra_forbidden", "value_error") else f" (got {e['input']!r})"
+        lines.append(f"{key}: {msg}{shown}")
+    return "; ".join(lines)
+
+
+def scenario_from_dict(data: dict[str, Any], source: str = "scenario") -> Scenario:
+    """Validate a scenario mapping (the YAML's shape) into a :class:`Scenario`."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: expected a mapping at the top level, got {type(data).__name__}")
+    data = dict(data)
+    unknown = set(data) - {f.name for f in dataclasses.fields(Scenario)}
+    if unknown:
+        allowed = ", ".join(f.name for f in dataclasses.fields(Scenario))
+        raise ConfigError(f"{source}: {sorted(unknown)[0]}: unknown key; allowed: {allowed}")
+    prof = data.get("profile", "default")
+    try:
+        base = profile(prof)
+    except ValueError as exc:
+        raise ConfigError(f"{source}: profile: {exc}") from None
+    overrides = data.pop("plant", None) or {}
+    if not isinstance(overrides, dict):
+        raise ConfigError(f"{source}: plant: expected a mapping, got {type(overrides).__name__}")
+    try:
+        plant_dict = _merge(dataclasses.asdict(base), overrides, "plant")
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+    data["plant"] = plant_dict
+    try:
+        return TypeAdapter(Scenario).validate_python(data)
+    except ValidationError as exc:
+        raise ConfigError(f"{source}: {format_validation_error(exc)}") from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario YAML file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read scenario file ({exc.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
+    return scenario_from_dict(data, str(path))

@@ -1,0 +1,155 @@
+"""Linear deep-water waves, Stokes drift and current (paper eq_water_surface_elevation,
+eq_wave_vel, eq_current; spec section 2.2).
+
+A :class:`Sea` is a parameter (the components and currents); its phases are what an episode
+draws. :func:`pack_sea` turns it into the float array the compiled kernels read, one row per
+component with the columns ``WAVE_*``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+import numpy as np
+from numba import njit
+from pydantic import Field
+from pydantic.dataclasses import dataclass
+
+from uavbuoy_gym.params import STRICT, Finite, NonNegative, Positive
+
+__all__ = [
+    "Sea",
+    "WaveComponent",
+    "pack_sea",
+    "sea_kinematics",
+    "stokes_drift",
+    "wavenumber",
+]
+
+# columns of a packed sea array (one row per wave component)
+WAVE_AMPLITUDE, WAVE_OMEGA, WAVE_K, WAVE_DIRECTION, WAVE_PHASE, WAVE_STOKES = range(6)
+WAVE_COLUMNS = 6
+
+
+@dataclass(frozen=True, config=STRICT)
+class WaveComponent:
+    """One regular wave component."""
+
+    amplitude: NonNegative  # A_n, amplitude (m)
+    period: Positive  # 2 pi / omega_n, period (s)
+    direction: Literal[-1, 1] = 1  # d_n: +1 travels towards +x (following sea), -1 head sea
+    phase: Annotated[float, Field(allow_inf_nan=False)] = 0.0  # sigma_n, phase (rad)
+
+    @property
+    def omega(self) -> float:
+        """Circular frequency omega_n (rad/s)."""
+        return 2.0 * math.pi / self.period
+
+
+@dataclass(frozen=True, config=STRICT)
+class Sea:
+    """A sea state: wave components plus the lumped current U_l of eq_current."""
+
+    components: tuple[WaveComponent, ...] = ()
+    current_tidal: Finite = 0.0  # u_t, tidal current along x (m/s)
+    current_wind: Finite = 0.0  # u_w, wind-driven current along x (m/s)
+
+    @property
+    def current(self) -> float:
+        """Lumped current U_l = u_t + u_w (m/s)."""
+        return self.current_tidal + self.current_wind
+
+    def with_phases(self, phases: np.ndarray) -> Sea:
+        """The same sea with the component phases replaced (rad)."""
+        if len(phases) != len(self.components):
+            raise ValueError(f"{len(phases)} phases for {len(self.components)} components")
+        comps = tuple(
+            WaveComponent(c.amplitude, c.period, c.direction, float(p))
+            for c, p in zip(self.components, phases, strict=True)
+        )
+        return Sea(comps, self.current_tidal, self.current_wind)
+
+
+def wavenumber(omega: np.ndarray | float, gravity: float) -> np.ndarray | float:
+    """Deep-water dispersion relation k = omega^2 / g (rad/m)."""
+    return omega * omega / gravity
+
+
+def stokes_drift(
+    amplitude: np.ndarray | float,
+    omega: np.ndarray | float,
+    k: np.ndarray | float,
+    direction: np.ndarray | float,
+    height: float,
+) -> np.ndarray | float:
+    """Stokes drift d A^2 omega k exp(2 k z) of a component, evaluated at height z (m/s)."""
+    return direction * amplitude**2 * omega * k * np.exp(2.0 * k * height)
+
+
+def pack_sea(sea: Sea, gravity: float, stokes_height: float) -> np.ndarray:
+    """Float array ``(n_components, WAVE_COLUMNS)`` for the compiled kernels."""
+    out = np.zeros((len(sea.components), WAVE_COLUMNS))
+    for row, c in zip(out, sea.components, strict=True):
+        omega = c.omega
+        k = wavenumber(omega, gravity)
+        row[WAVE_AMPLITUDE] = c.amplitude
+        row[WAVE_OMEGA] = omega
+        row[WAVE_K] = k
+        row[WAVE_DIRECTION] = c.direction
+        row[WAVE_PHASE] = c.phase
+        row[WAVE_STOKES] = stokes_drift(c.amplitude, omega, k, c.direction, stokes_height)
+    return out
+
+
+@njit(cache=True)
+def sea_kinematics(
+    waves: np.ndarray, current: float, x: float, z: float, t: float, mean_level: float
+) -> tuple[float, float, float, float]:
+    """Surface and water velocity at a point.
+
+    Args:
+        waves: packed sea, ``(n, WAVE_COLUMNS)``.
+        current: lumped current U_l (m/s).
+        x: horizontal position (m); z: height of the point, absolute (m); t: time (s).
+        mean_level: H, absolute height of the mean water level (m).
+
+    Returns:
+        ``(zeta, v_x, v_z, theta_w)``: absolute surface elevation at x (m,
+        eq_water_surface_elevation), water velocity with current and Stokes drift (m/s,
+        eq_wave_vel + eq_current) where the decay uses z - H as the model does (spec 2.2), and
+        the unsaturated slope angle atan(sum A k cos phi) (rad, eq_buoy_tilt_angle).
+    """
+    zeta = mean_level
+    vx = current
+    vz = 0.0
+    slope = 0.0
+    for n in range(waves.shape[0]):
+        a = waves[n, WAVE_AMPLITUDE]
+        om = waves[n, WAVE_OMEGA]
+        k = waves[n, WAVE_K]
+        d = waves[n, WAVE_DIRECTION]
+        phi = waves[n, WAVE_PHASE] + om * (d * t) - k * x
+        s = math.sin(phi)
+        c = math.cos(phi)
+        decay = math.exp(k * (z - mean_level))
+        zeta += a * s
+        vx += waves[n, WAVE_STOKES] + d * om * a * s * decay
+        vz += d * om * a * c * decay
+        slope += a * k * c
+    return zeta, vx, vz, math.atan(slope)
+
+
+@njit(cache=True)
+def surface_elevation(waves: np.ndarray, x: float, t: float, mean_level: float) -> float:
+    """Absolute surface elevation zeta(x, t) (m), eq_water_surface_elevation."""
+    zeta = mean_level
+    for n in range(waves.shape[0]):
+        om = waves[n, WAVE_OMEGA]
+        phi = (
+            waves[n, WAVE_PHASE]
+            + om * (waves[n, WAVE_DIRECTION] * t)
+            - waves[n, WAVE_K] * x
+        )
+        zeta += waves[n, WAVE_AMPLITUDE] * math.sin(phi)
+    return zeta

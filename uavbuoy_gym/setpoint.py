@@ -1,0 +1,80 @@
+"""Surge-velocity reference: a piecewise-constant setpoint V0 through 1 / (tau_f s + 1)^2
+(paper eq_V_desired; spec 3.1).
+
+For a piecewise-constant input the filter's response has a closed form, so the reference and
+any preview of it are evaluated exactly at any time, and equal the model's ZOH transfer function
+at its sample instants. The model subtracts the current (and all Stokes drift) before the filter
+and adds it back after it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from pydantic import model_validator
+from pydantic.dataclasses import dataclass
+
+from uavbuoy_gym.params import STRICT, NonNegative, Positive
+
+__all__ = ["SpeedProfile", "pack_setpoint", "setpoint_rate", "setpoint_value"]
+
+
+@dataclass(frozen=True, config=STRICT)
+class SpeedProfile:
+    """Setpoint V0(t) = speeds[i] for times[i] <= t < times[i+1], filtered with tau_f."""
+
+    times: tuple[NonNegative, ...] = (0.0, 30.0)  # switch times, the first at 0 (s)
+    speeds: tuple[NonNegative, ...] = (5.0, 3.0)  # V0 after each switch (m/s)
+    filter_time_constant: Positive = 3.0  # tau_f (s); the model uses 3, the paper prints 2
+
+    @model_validator(mode="after")
+    def _shape(self) -> SpeedProfile:
+        if len(self.times) != len(self.speeds) or not self.times:
+            raise ValueError(
+                f"times and speeds need the same non-zero length, got {len(self.times)} "
+                f"and {len(self.speeds)}"
+            )
+        if self.times[0] != 0.0:
+            raise ValueError(f"times must start at 0 s, got {self.times[0]}")
+        if any(b <= a for a, b in zip(self.times, self.times[1:])):
+            raise ValueError(f"times must increase strictly, got {list(self.times)}")
+        return self
+
+
+def pack_setpoint(
+    profile: SpeedProfile, removed_before: float, added_after: float
+) -> tuple[np.ndarray, float, float]:
+    """Kernel form: ``(steps, offset, tau)`` with ``steps`` of shape ``(n, 2)`` = (time, jump).
+
+    ``removed_before`` is the water velocity the model subtracts before the filter and
+    ``added_after`` what it adds back (m/s); the filter state starts at zero (spec 3.1).
+    """
+    speeds = np.asarray(profile.speeds, dtype=float)
+    jumps = np.diff(speeds, prepend=removed_before)
+    steps = np.column_stack([np.asarray(profile.times, dtype=float), jumps])
+    return steps, float(added_after), float(profile.filter_time_constant)
+
+
+@njit(cache=True)
+def setpoint_value(t: float, steps: np.ndarray, offset: float, tau: float) -> float:
+    """Filtered reference V-bar(t) (m/s): offset + sum_i jump_i s(t - t_i), with the unit step
+    response s(tau') = 1 - (1 + tau'/tau) exp(-tau'/tau) of 1/(tau s + 1)^2."""
+    v = offset
+    for i in range(steps.shape[0]):
+        r = (t - steps[i, 0]) / tau
+        if r > 0.0:
+            v += steps[i, 1] * (1.0 - (1.0 + r) * math.exp(-r))
+    return v
+
+
+@njit(cache=True)
+def setpoint_rate(t: float, steps: np.ndarray, tau: float) -> float:
+    """Time derivative of :func:`setpoint_value` (m/s^2)."""
+    v = 0.0
+    for i in range(steps.shape[0]):
+        r = (t - steps[i, 0]) / tau
+        if r > 0.0:
+            v += steps[i, 1] * r * math.exp(-r) / tau
+    return v
