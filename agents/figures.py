@@ -9,10 +9,10 @@ from typing import TYPE_CHECKING
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from agents.reference import load_reference  # noqa: E402
+from agents.reference import load_reference
 
 if TYPE_CHECKING:
     from agents.reproduce import ReproductionRow

@@ -49,7 +49,8 @@ def run_all(scenario_dir: Path = CONFIG_DIR) -> list[ReproductionRow]:
             sc = case_scenario(case, prof, scenario_dir)
             for ctrl in CONTROLLERS:
                 tr = closed_loop(sc, ctrl)
-                rows.append(ReproductionRow(prof, case, ctrl, trace_metrics(tr.columns, sc.plant), tr))
+                metrics = trace_metrics(tr.columns, sc.plant)
+                rows.append(ReproductionRow(prof, case, ctrl, metrics, tr))
     return rows
 
 

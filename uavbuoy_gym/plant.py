@@ -49,10 +49,10 @@ from uavbuoy_gym.layout import (
     S_ZBD,
     Y_ALDD,
     Y_AWT,
+    Y_TENSION,
     Y_THB,
     Y_THDD,
     Y_THW,
-    Y_TENSION,
     Y_TIME,
     Y_U1,
     Y_U2,
@@ -116,10 +116,7 @@ def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     zud = zu / dt - s[S_M1Z]
     if p[P_TENSION_FD] > 0.5:
         # Step(2T) gate: the doubly differenced acceleration is zero for the first two steps
-        if k >= 2.0:
-            radial = (xud / dt - s[S_M2X]) * ca + (zud / dt - s[S_M2Z]) * sa
-        else:
-            radial = 0.0
+        radial = (xud / dt - s[S_M2X]) * ca + (zud / dt - s[S_M2Z]) * sa if k >= 2.0 else 0.0
     else:
         ald = s[S_ALD]
         radial = xdd * ca + zdd * sa - p[P_L] * ald * ald

@@ -91,7 +91,7 @@ class Scenario:
     @property
     def n_steps(self) -> int:
         """Physics steps in the run."""
-        return int(round(self.duration / self.plant.options.dt))
+        return round(self.duration / self.plant.options.dt)
 
     def packed_sea(self) -> np.ndarray:
         """The sea for the kernels."""
@@ -133,7 +133,8 @@ class Scenario:
         p = self.plant
         w = p.uav.mass * p.water.gravity
         drag = ic.trim_speed * ic.trim_damping
-        theta = math.atan2(drag * math.cos(ic.alpha), drag * math.sin(ic.alpha) + w * math.cos(ic.alpha))
+        ca = math.cos(ic.alpha)
+        theta = math.atan2(drag * ca, drag * math.sin(ic.alpha) + w * ca)
         return theta, w / math.cos(theta)
 
     def altitude_ref(self) -> float:
@@ -213,7 +214,9 @@ def format_validation_error(err: ValidationError, prefix: str = "") -> str:
 def scenario_from_dict(data: dict[str, Any], source: str = "scenario") -> Scenario:
     """Validate a scenario mapping (the YAML's shape) into a :class:`Scenario`."""
     if not isinstance(data, dict):
-        raise ConfigError(f"{source}: expected a mapping at the top level, got {type(data).__name__}")
+        raise ConfigError(
+            f"{source}: expected a mapping at the top level, got {type(data).__name__}"
+        )
     data = dict(data)
     unknown = set(data) - {f.name for f in dataclasses.fields(Scenario)}
     if unknown:

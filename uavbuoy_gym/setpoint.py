@@ -38,7 +38,7 @@ class SpeedProfile:
             )
         if self.times[0] != 0.0:
             raise ValueError(f"times must start at 0 s, got {self.times[0]}")
-        if any(b <= a for a, b in zip(self.times, self.times[1:])):
+        if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
             raise ValueError(f"times must increase strictly, got {list(self.times)}")
         return self
 

@@ -61,7 +61,7 @@ N_LOG = LOG_VBAR + 1
 
 @njit(cache=True)
 def _run(law, gains, cstate, s, p, waves, current, sp, sp_offset, sp_tau, zu_ref,
-         pitch_gains, n_steps, log):  # noqa: ANN001 - compiled kernel, arrays throughout
+         pitch_gains, n_steps, log):
     y = np.zeros(N_OUTPUTS)
     m = np.zeros(N_MEAS)
     out = np.zeros(N_LAW_OUT)
@@ -160,7 +160,7 @@ def simulate(
     """
     p = scenario.plant
     dt = p.options.dt
-    n_steps = scenario.n_steps if duration is None else int(round(duration / dt))
+    n_steps = scenario.n_steps if duration is None else round(duration / dt)
     q0, qd0 = scenario.initial_buoy()
     theta0, thrust0 = scenario.initial_pitch_and_thrust()
     s = initial_state(p, q0, qd0, theta0, scenario.initial.omega_u, thrust0)
@@ -168,6 +168,6 @@ def simulate(
     sp, sp_offset, sp_tau = pack_setpoint(scenario.setpoint, removed, added)
     pitch_gains = (pitch or PitchLoopGains()).pack(p.uav.inertia, dt)
     log = np.zeros((n_steps + 1, N_LOG))
-    _run(law, gains, law_state.copy(), s, pack_plant(p), scenario.packed_sea(), scenario.sea.current,
-         sp, sp_offset, sp_tau, scenario.altitude_ref(), pitch_gains, n_steps, log)
+    _run(law, gains, law_state.copy(), s, pack_plant(p), scenario.packed_sea(),
+         scenario.sea.current, sp, sp_offset, sp_tau, scenario.altitude_ref(), pitch_gains, n_steps, log)
     return _trace_from_log(log, scenario, law_outputs)

@@ -38,11 +38,16 @@ def closed_loop(
     gains: FSVCGains | PIDGains | None = None,
     duration: float | None = None,
 ) -> Trace:
-    """Simulate ``scenario`` under the FSVC or the PID, control step = physics step."""
+    """Simulate ``scenario`` under the FSVC or the PID, control step = physics step.
+
+    ``gains=None`` takes :meth:`FSVCGains.authors` or :class:`PIDGains` defaults.
+    """
     if controller not in _LAWS:
         raise ValueError(f"unknown controller {controller!r}; allowed: {', '.join(CONTROLLERS)}")
     spec = _LAWS[controller]
     if gains is None:
-        gains = FSVCGains() if controller == "fsvc" else PIDGains()
+        # the authors' variants, so that the icra2021 profile reproduces their traces
+        gains = FSVCGains.authors() if controller == "fsvc" else PIDGains()
     packed = gains.pack(scenario.plant, scenario.plant.options.dt)
-    return simulate(scenario, spec.law, packed, spec.initial_state(), spec.outputs, duration=duration)
+    return simulate(scenario, spec.law, packed, spec.initial_state(), spec.outputs,
+                    duration=duration)

@@ -6,9 +6,11 @@ eq_outer_loop_u_alpha_T); the inner pitch loop (eq_U_attitue) lives in
 
 Two variants of the same law, selected by the gains:
 
-* :meth:`FSVCGains.authors` (the default) -- what the authors' Simulink model runs (spec
-  section 4): speed-scheduled PI of u_T, steady-state T-hat from the reference speed, V-bar rate
-  without m_u, clamped integrators, filtered buoy height in alpha-bar.
+* :meth:`FSVCGains.authors` -- what the authors' Simulink model runs (spec section 4):
+  speed-scheduled PI of u_T, steady-state T-hat from the reference speed, V-bar rate without
+  m_u, clamped integrators, filtered buoy height in alpha-bar. ``FSVCGains()`` is the same law
+  with the altitude filter started at steady state instead of the authors' initial state, a
+  bug whose size depends on the control step (at 50 Hz it starts the filter 1.1 m low).
 * :meth:`FSVCGains.paper` -- the equations as the paper writes them: T-hat from the buoy's surge
   equation (eq_buoy_cable_tension_X), unscheduled PI, e^I_alpha' = e_alpha + e_alpha'/k_alpha1,
   unfiltered z_b.
@@ -82,14 +84,18 @@ class FSVCGains:
     thrust_max: Positive = 70.0  # u_1c upper clip, 3.5 K (N)
     pitch_limit: Positive = math.pi / 4  # theta_u,m of the tanh limiter (rad)
     altitude_filter_bandwidth: Positive | None = 20.0  # 1/(s/w+1)^2 on z_b (rad/s); None: off
-    altitude_filter_init: Literal["authors", "steady"] = "authors"  # spec 3.2 initial state
+    # initial state of the altitude filter (spec 3.2): "authors" = their [1 1](1 - sum(a))/sum(b)
+    # z_b(0), whose output starts 0.15 % low at 2 ms and 11 % low at 20 ms; "steady" = z_b(0)
+    altitude_filter_init: Literal["authors", "steady"] = "steady"
     alpha_accel_delay: NonNegative = 0.5  # alpha-bar'' is held at 0 before this time (s)
     frame_mean_level: float = 10.0  # H in the authors' absolute frame, for their filter init (m)
 
     @classmethod
     def authors(cls) -> FSVCGains:
-        """The variant the authors ran (spec section 4)."""
-        return cls()
+        """Exactly what the authors ran (spec section 4), their altitude-filter initial state
+        included: the reproduction of their traces uses it. The plain defaults are the same law
+        with that initial state fixed, which matters at control steps other than 2 ms."""
+        return cls(altitude_filter_init="authors")
 
     @classmethod
     def paper(cls) -> FSVCGains:
@@ -175,11 +181,9 @@ def fsvc_law(m: np.ndarray, g: np.ndarray, cs: np.ndarray, out: np.ndarray) -> N
         if first:
             ssum = 1.0 + g[F_ZA1] + g[F_ZA2]
             bsum = g[F_ZB1] + g[F_ZB2]
-            if g[F_Z_INIT_AUTHORS] > 0.5:
-                # the model's [1 1](1 - sum(a))/sum(b) z0: output 0.9985 z0, not z0 (spec 3.2)
-                x0 = (1.0 - ssum) / bsum * z_abs
-            else:
-                x0 = z_abs / ssum  # the steady state, output z0
+            # the model's [1 1](1 - sum(a))/sum(b) z0 starts the output 0.15 % low (spec 3.2);
+            # z0 / sum(a) is the steady state
+            x0 = (1.0 - ssum) / bsum * z_abs if g[F_Z_INIT_AUTHORS] > 0.5 else z_abs / ssum
             cs[C_Z1] = x0
             cs[C_Z2] = x0
         z_f, z1, z2 = dtf2_step(g[F_ZB1], g[F_ZB2], g[F_ZA1], g[F_ZA2], cs[C_Z1], cs[C_Z2], z_abs)

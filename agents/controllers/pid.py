@@ -84,10 +84,7 @@ def pid_law(m: np.ndarray, g: np.ndarray, cs: np.ndarray, out: np.ndarray) -> No
     first = cs[D_K] == 0.0
     v_bar = m[M_VBAR]
     # the model's IC blocks output 0 on the first step for every differenced signal
-    if g[Q_BUOY_V] > 0.5:
-        v_fb = m[M_V]
-    else:
-        v_fb = 0.0 if first else m[M_XUD]
+    v_fb = m[M_V] if g[Q_BUOY_V] > 0.5 else 0.0 if first else m[M_XUD]
     e_x = v_fb - v_bar
     i_x = cs[D_IX]
     d_vu = 0.0 if first else v_fb / dt - cs[D_MVU]

@@ -1,0 +1,152 @@
+"""The FSVC and the PID as reference policies for ``uavbuoy/UAVBuoy-v0``.
+
+Each computes its action from the observation alone (the privileged entries it needs -- buoy
+accelerations, water-relative velocity, immersion, current -- are part of the observation, see
+:mod:`uavbuoy_gym.envs.observation`), implements Stable-Baselines3's
+``predict(observation, state, episode_start, deterministic)`` for one observation or a batch,
+and resets its controller state where ``episode_start`` is set, so
+``stable_baselines3.common.evaluation.evaluate_policy`` runs it unchanged. The actions are
+``thrust_pitch`` actions in float64 (the env takes them as they are, so nothing is rounded).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, ClassVar
+
+import numpy as np
+from numba import njit
+
+from agents.controllers.fsvc import N_FSVC_STATE, FSVCGains, fsvc_law
+from agents.controllers.pid import N_PID_STATE, PIDGains, pid_law
+from uavbuoy_gym.envs.observation import measurement_from_observation
+from uavbuoy_gym.params import PlantParams
+
+__all__ = ["FSVCPolicy", "PIDPolicy", "ReferencePolicy"]
+
+
+@njit(cache=True)
+def _batch_law(law, meas, gains, states, out):
+    for b in range(meas.shape[0]):
+        law(meas[b], gains, states[b], out[b])
+
+
+class ReferencePolicy:
+    """A compiled control law acting on the env's observations."""
+
+    law: ClassVar[Callable[..., None]]
+    state_size: ClassVar[int]
+    default_gains: ClassVar[Callable[[], Any]]
+
+    def __init__(
+        self,
+        *,
+        observation_index: dict[str, int],
+        observation_scales: np.ndarray,
+        plant: PlantParams,
+        control_dt: float,
+        thrust_range: tuple[float, float] = (0.0, 80.0),
+        pitch_range: float = np.pi / 4,
+        gains: Any = None,
+    ) -> None:
+        self.gains = gains if gains is not None else type(self).default_gains()
+        self.control_dt = control_dt
+        self._packed = self.gains.pack(plant, control_dt)
+        self._index = dict(observation_index)
+        self._scales = np.asarray(observation_scales, dtype=np.float64)
+        self._thrust_range = thrust_range
+        self._pitch_range = pitch_range
+        self._state: np.ndarray | None = None
+
+    @classmethod
+    def for_env(cls, env: Any, gains: Any = None) -> ReferencePolicy:
+        """The policy for a ``UAVBuoy-v0`` env (its observation layout, plant, control step)."""
+        u = env.unwrapped
+        if u.config.action_mode == "thrust_torque":
+            raise ValueError(f"{cls.__name__} commands thrust and pitch: it needs action_mode "
+                             "'thrust_pitch' (or drives 'residual' from inside the env)")
+        return cls(
+            observation_index=u.observation_index,
+            observation_scales=u.observation_scales,
+            plant=u.scenario.plant,
+            control_dt=u.control_dt,
+            thrust_range=u.config.thrust_range,
+            pitch_range=u.config.pitch_range,
+            gains=gains,
+        )
+
+    def initial_state(self, n: int = 1) -> np.ndarray:
+        """Controller states of ``n`` fresh episodes (integrators, filters, memories at zero)."""
+        return np.zeros((n, self.state_size))
+
+    def reset(self, n: int = 1) -> None:
+        """Start new episodes for the internally kept state."""
+        self._state = self.initial_state(n)
+
+    def commands(self, observation: np.ndarray, state: np.ndarray) -> np.ndarray:
+        """Physical commands ``(batch, 2)`` = (u_1c in N, theta_c in rad); updates ``state``."""
+        obs = np.atleast_2d(np.asarray(observation, dtype=np.float64))
+        meas = measurement_from_observation(obs, self._index, self._scales)
+        out = np.zeros((obs.shape[0], 8))
+        _batch_law(type(self).law, meas, self._packed, state, out)
+        return out[:, :2]
+
+    def command(self, observation: np.ndarray) -> tuple[float, float]:
+        """One env's command from its observation, with the internally kept state."""
+        if self._state is None or self._state.shape[0] != 1:
+            self.reset(1)
+        u1c, theta_c = self.commands(observation, self._state)[0]
+        return float(u1c), float(theta_c)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: np.ndarray | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """SB3's ``predict``: normalised ``thrust_pitch`` actions and the controller state.
+
+        With ``state=None`` the policy keeps the state itself (call :meth:`reset` at episode
+        starts, or pass ``episode_start``); a given ``state`` is copied, not modified.
+        ``deterministic`` is accepted for the interface; the controllers are deterministic.
+        """
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.ndim == 1
+        obs2 = np.atleast_2d(obs)
+        n = obs2.shape[0]
+        if state is None:
+            if self._state is None or self._state.shape[0] != n:
+                self.reset(n)
+            st = self._state
+        else:
+            st = np.array(state, dtype=np.float64, copy=True).reshape(n, self.state_size)
+        if episode_start is not None:
+            st[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
+        cmd = self.commands(obs2, st)
+        lo, hi = self._thrust_range
+        actions = np.empty_like(cmd)
+        actions[:, 0] = (cmd[:, 0] - lo) / (hi - lo) * 2.0 - 1.0
+        actions[:, 1] = cmd[:, 1] / self._pitch_range
+        if state is None:
+            self._state = st
+        return (actions[0] if single else actions), st
+
+
+class FSVCPolicy(ReferencePolicy):
+    """The paper's FSVC (authors' variant by default; ``gains=FSVCGains.paper()`` for the
+    paper's equations). Privileged inputs: buoy accelerations x_b'' and z_b'', the lumped
+    current, and for the paper variant the water-relative velocity, immersion and buoy pitch."""
+
+    law = fsvc_law
+    state_size = N_FSVC_STATE
+    default_gains = FSVCGains
+
+
+class PIDPolicy(ReferencePolicy):
+    """The Cartesian PID baseline. Inputs: UAV velocity (backward difference), altitude and
+    its reference, V-bar, UAV pitch."""
+
+    law = pid_law
+    state_size = N_PID_STATE
+    default_gains = PIDGains

@@ -1,0 +1,1 @@
+"""The Gymnasium environment layer over the simulation core."""

@@ -1,0 +1,163 @@
+"""Options of ``uavbuoy/UAVBuoy-v0``, validated like the scenario files: every keyword of
+``gymnasium.make`` is a field here, and an unknown one or a bad value is a clear error."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import TypeAdapter, ValidationError, model_validator
+from pydantic.dataclasses import dataclass
+
+from uavbuoy_gym.params import STRICT, NonNegative, Positive
+from uavbuoy_gym.scenario import (
+    ConfigError,
+    Scenario,
+    format_validation_error,
+    load_scenario,
+)
+
+__all__ = [
+    "EnvConfig",
+    "RandomSetpoint",
+    "RewardWeights",
+    "TerminationConfig",
+    "make_config",
+    "resolve_scenario",
+]
+
+#: folder of the shipped scenario files (``configs/scenarios`` of the checkout)
+SCENARIO_DIR_ENV = "UAVBUOY_SCENARIO_DIR"
+
+
+def scenario_dir() -> Path:
+    """Where scenario names are looked up: ``$UAVBUOY_SCENARIO_DIR`` or the repository's
+    ``configs/scenarios``."""
+    env = os.environ.get(SCENARIO_DIR_ENV)
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parents[2] / "configs" / "scenarios"
+
+
+@dataclass(frozen=True, config=STRICT)
+class RewardWeights:
+    """Reward r = w_V exp(-(e_V/s_V)^2) + w_z exp(-(e_z/s_z)^2) - w_E u1/(m_u g)
+    - w_da |a - a_prev|^2 - w_m (shaping of the constraint margins), and -penalty on
+    termination by a constraint."""
+
+    velocity: NonNegative = 1.0  # w_V (-)
+    velocity_scale: Positive = 0.25  # s_V (m/s)
+    altitude: NonNegative = 0.5  # w_z (-)
+    altitude_scale: Positive = 0.5  # s_z (m)
+    effort: NonNegative = 0.05  # w_E, per unit of hover thrust (-)
+    action_rate: NonNegative = 0.1  # w_da (-)
+    margin: NonNegative = 0.5  # w_m (-)
+    tension_band: Positive = 5.0  # tension below floor + band is penalised, quadratically (N)
+    immersion_band: Positive = 0.1  # immersion ratio below floor + band is penalised (-)
+    termination_penalty: NonNegative = 100.0  # subtracted once when a constraint ends the episode
+
+
+@dataclass(frozen=True, config=STRICT)
+class TerminationConfig:
+    """Which constraint ends an episode, and at what threshold."""
+
+    tension_floor: float = 0.0  # slack cable when T <= floor (N); the paper's eq. 5 is T > 0
+    terminate_on_slack: bool = True
+    # buoy hanging: T >= (m_b + m_c) g / sin(alpha) (eq. 6), or immersion below this floor (-)
+    hanging_immersion_floor: NonNegative = 0.0
+    terminate_on_hanging: bool = True
+    immersion_floor: NonNegative = 0.0  # fly-over when V_im / V_b <= floor (eq. 7) (-)
+    terminate_on_fly_over: bool = True
+    uav_clearance_floor: NonNegative = 0.0  # UAV touches the water below this height (m)
+    terminate_on_uav_water: bool = True
+
+
+@dataclass(frozen=True, config=STRICT)
+class RandomSetpoint:
+    """Randomised piecewise-constant speed profile drawn at reset."""
+
+    speed_range: tuple[Positive, Positive] = (3.0, 6.0)  # V0 uniform in this range (m/s)
+    segment_duration_range: tuple[Positive, Positive] = (10.0, 30.0)  # (s)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> RandomSetpoint:
+        for name in ("speed_range", "segment_duration_range"):
+            lo, hi = getattr(self, name)
+            if lo > hi:
+                raise ValueError(f"{name}: lower bound {lo} above upper bound {hi}")
+        return self
+
+
+@dataclass(frozen=True, config=STRICT)
+class EnvConfig:
+    """Every option of the env (keywords of ``gymnasium.make``)."""
+
+    scenario: str = "icra2021_c2"  # a scenario name in configs/scenarios, or a YAML path
+    profile: Literal["default", "icra2021"] | None = "default"  # None: the scenario's own
+    control_frequency: Positive = 50.0  # agent steps per second (Hz)
+    episode_duration: Positive | None = 60.0  # (s); None: the scenario's duration
+    action_mode: Literal["thrust_pitch", "thrust_torque", "residual"] = "thrust_pitch"
+    residual_reference: str = "fsvc"  # reference policy in residual mode
+    residual_thrust_range: Positive = 5.0  # |thrust correction| at |a| = 1 (N)
+    residual_pitch_range: Positive = 0.1  # |pitch correction| at |a| = 1 (rad)
+    thrust_range: tuple[NonNegative, Positive] = (0.0, 80.0)  # thrust command at a = -1, +1 (N)
+    pitch_range: Positive = math.pi / 4  # |pitch command| at |a| = 1 (rad)
+    torque_range: Positive = 0.8  # |torque command| at |a| = 1 in thrust_torque mode (N m)
+    setpoint: Literal["scenario", "random"] = "scenario"
+    random_setpoint: RandomSetpoint = RandomSetpoint()
+    random_phases: bool = True  # draw wave phases uniformly at reset
+    preview_horizons: tuple[Positive, ...] = (0.5, 1.0, 2.0)  # V-bar preview offsets (s)
+    observation_clip: Positive = 50.0  # bound of every normalised observation entry (-)
+    reward: RewardWeights = RewardWeights()
+    termination: TerminationConfig = TerminationConfig()
+    success_max_velocity_error: Positive = 0.25  # is_success needs mean |e_V| below this (m/s)
+    render_mode: Literal["rgb_array", "human"] | None = None
+
+
+def _fields(cls: type) -> list[str]:
+    return [f.name for f in dataclasses.fields(cls)]
+
+
+def make_config(config: str | Path | None = None, **kwargs: Any) -> EnvConfig:
+    """An :class:`EnvConfig` from an optional YAML file of options, overridden by keywords."""
+    data: dict[str, Any] = {}
+    if config is not None:
+        path = Path(config)
+        try:
+            loaded = yaml.safe_load(path.read_text())
+        except OSError as exc:
+            raise ConfigError(f"config: cannot read {path} ({exc.strerror})") from None
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"config: {path} is not valid YAML ({exc})") from None
+        if not isinstance(loaded, dict):
+            raise ConfigError(f"config: {path} must hold a mapping of env options")
+        data.update(loaded)
+    data.update(kwargs)
+    allowed = _fields(EnvConfig)
+    for key in data:
+        if key not in allowed:
+            raise ConfigError(f"{key}: unknown option of UAVBuoy-v0; allowed: {', '.join(allowed)}")
+    try:
+        return TypeAdapter(EnvConfig).validate_python(data)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc)) from None
+
+
+def resolve_scenario(cfg: EnvConfig) -> Scenario:
+    """The scenario a config names, under the config's physics profile."""
+    name = cfg.scenario
+    path = Path(name)
+    if path.suffix not in (".yaml", ".yml"):
+        path = scenario_dir() / f"{name}.yaml"
+        if not path.is_file():
+            known = sorted(p.stem for p in scenario_dir().glob("*.yaml"))
+            raise ConfigError(f"scenario: unknown scenario {name!r}; allowed: {', '.join(known)} "
+                              "or a path to a YAML file")
+    sc = load_scenario(path)
+    if cfg.profile is not None and cfg.profile != sc.profile:
+        sc = sc.with_profile(cfg.profile)
+    return sc

@@ -1,0 +1,387 @@
+"""Batched env kernels: one control step of B environments in one compiled call.
+
+The single env runs them with B = 1 and the vector env with B = N, so both step the same code
+(the physics of :mod:`uavbuoy_gym.plant`, the pitch loop of :mod:`uavbuoy_gym.attitude`). Per
+env, everything that changes lives in one row of the workspace ``ws`` (state, plant outputs,
+pitch-loop state, measurements, running metrics, setpoint); everything shared lives in the
+config vector ``cfg``. Few arguments keep the per-call overhead low.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from uavbuoy_gym.attitude import N_PITCH_GAINS, N_PITCH_STATE, pitch_loop
+from uavbuoy_gym.constraints import fly_over_margin, hanging_margin, taut_cable_margin
+from uavbuoy_gym.layout import (
+    N_OUTPUTS,
+    N_PLANT_PARAMS,
+    N_STATE,
+    P_DT,
+    P_G,
+    P_H,
+    P_MU,
+    P_VOL,
+    S_AL,
+    S_K,
+    S_OM,
+    S_TH,
+    S_XBD,
+    Y_TENSION,
+    Y_TIME,
+    Y_U1,
+    Y_VIM,
+    Y_ZETA_U,
+    Y_ZU,
+)
+from uavbuoy_gym.measurements import (
+    M_AL,
+    M_ALD,
+    M_CLEAR,
+    M_CURRENT,
+    M_IMM,
+    M_OM,
+    M_T,
+    M_TENSION,
+    M_TH,
+    M_THB,
+    M_U1,
+    M_U2,
+    M_V,
+    M_VBAR,
+    M_VBAR_RATE,
+    M_VR,
+    M_XBDD,
+    M_XUD,
+    M_ZB,
+    M_ZBD,
+    M_ZBDD,
+    M_ZETA,
+    M_ZR,
+    M_ZU,
+    M_ZU_REF,
+    M_ZUD,
+    N_MEAS,
+    measure,
+)
+from uavbuoy_gym.plant import plant_advance, plant_outputs
+from uavbuoy_gym.setpoint import setpoint_rate, setpoint_value
+
+# --- workspace row -----------------------------------------------------------------------
+W_S = 0
+W_Y = W_S + N_STATE
+W_PS = W_Y + N_OUTPUTS
+W_M = W_PS + N_PITCH_STATE
+W_ACC = W_M + N_MEAS
+(
+    A_ENERGY,  # integral of u1 dt (N s)
+    A_SUM_EV,  # sum of |e_V| over physics samples (m/s)
+    A_SUM_EZ,  # sum of |e_z| over physics samples (m)
+    A_N,  # physics samples counted (-)
+    A_MIN_T,  # minimum tension (N)
+    A_MIN_IMM,  # minimum immersion ratio (-)
+    A_N_SLACK,  # control steps with a violation of each constraint (-)
+    A_N_HANG,
+    A_N_FLY,
+    A_N_UAV,
+    A_PREV0,  # previous action (-)
+    A_PREV1,
+    A_STEPS,  # control steps taken (-)
+    A_MAX_T,  # maximum tension (N)
+) = range(14)
+N_ACC = 14
+W_CUR = W_ACC + N_ACC  # lumped current (m/s)
+W_ZREF = W_CUR + 1  # UAV height reference above the mean level (m)
+W_SPOFF = W_ZREF + 1  # setpoint offset (m/s)
+W_SP = W_SPOFF + 1  # setpoint (time, jump) pairs follow
+
+
+def workspace_width(n_segments: int) -> int:
+    """Length of one workspace row for setpoints of up to ``n_segments`` segments."""
+    return W_SP + 2 * n_segments
+
+
+# --- config vector -------------------------------------------------------------------------
+(
+    E_NSUB, E_TORQUE_MODE, E_TAU, E_NSEG, E_NPREV, E_CLIP, E_T_FLOOR, E_TERM_SLACK, E_HANG_IMM,
+    E_TERM_HANG, E_IMM_FLOOR, E_TERM_FLY, E_CLEAR_FLOOR, E_TERM_UAV, E_RW_V, E_RS_V, E_RW_Z,
+    E_RS_Z, E_RW_E, E_RW_DA, E_RW_M, E_R_TBAND, E_R_IBAND, E_R_PENALTY, E_DURATION,
+) = range(25)
+E_P0 = 25  # plant parameter vector
+E_G0 = E_P0 + N_PLANT_PARAMS  # pitch-loop gains
+E_PV0 = E_G0 + N_PITCH_GAINS  # preview horizons, then the observation scales
+
+# --- per-step outputs -----------------------------------------------------------------------
+(
+    O_REWARD, O_TERMINATED, O_TRUNCATED, O_REASON, O_COST, O_COST_SLACK, O_COST_HANG, O_COST_FLY,
+    O_COST_UAV, O_R_V, O_R_Z, O_R_E, O_R_DA, O_R_M,
+    # physical quantities and running metrics for ``info``
+    O_T, O_V, O_VBAR, O_EV, O_ZU, O_EZ, O_TENSION, O_IMM, O_ALPHA, O_THETA, O_U1, O_U2,
+    O_MEAN_EV, O_MEAN_EZ, O_IMPULSE, O_MIN_T, O_MIN_IMM, O_N_SLACK, O_N_HANG, O_N_FLY, O_N_UAV,
+) = range(35)
+N_OUT = 35
+#: ``info`` keys of the entries from O_T on, in order
+INFO_KEYS = (
+    "t", "V", "V_bar", "e_V", "z_u", "e_z", "tension", "immersion", "alpha", "theta_u", "u1",
+    "u2", "mean_abs_eV_cm_s", "mean_abs_ez_cm", "thrust_impulse_Ns", "min_tension",
+    "min_immersion", "n_slack_cable", "n_buoy_hanging", "n_fly_over", "n_uav_water_contact",
+)
+
+REASONS = ("", "slack_cable", "buoy_hanging", "fly_over", "uav_water_contact",
+           "numerical_failure")
+R_NONE, R_SLACK, R_HANG, R_FLY, R_UAV, R_NUMERIC = range(6)
+
+
+@njit(cache=True)
+def _finite(a: np.ndarray) -> bool:
+    return all(math.isfinite(v) for v in a)
+
+
+@njit(cache=True)
+def _observe(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, obs: np.ndarray) -> None:
+    """Measurements of the row's current state, then its normalised observation."""
+    s = row[W_S:W_S + N_STATE]
+    y = row[W_Y:W_Y + N_OUTPUTS]
+    m = row[W_M:W_M + N_MEAS]
+    p = cfg[E_P0:E_P0 + N_PLANT_PARAMS]
+    nseg = int(cfg[E_NSEG])
+    sp = row[W_SP:W_SP + 2 * nseg].reshape((nseg, 2))
+    tau = cfg[E_TAU]
+    off = row[W_SPOFF]
+    t = y[Y_TIME]
+    v_bar = setpoint_value(t, sp, off, tau)
+    measure(s, y, p, row[W_CUR], v_bar, setpoint_rate(t, sp, tau), row[W_ZREF], m)
+    npv = int(cfg[E_NPREV])
+    scales = cfg[E_PV0 + npv:]
+    obs[0] = m[M_V] - v_bar
+    obs[1] = v_bar
+    obs[2] = m[M_VBAR_RATE]
+    for j in range(npv):
+        obs[3 + j] = setpoint_value(t + cfg[E_PV0 + j], sp, off, tau) - v_bar
+    i = 3 + npv
+    obs[i] = m[M_AL]
+    obs[i + 1] = m[M_ALD]
+    obs[i + 2] = m[M_TH]
+    obs[i + 3] = m[M_OM]
+    obs[i + 4] = m[M_ZU] - m[M_ZU_REF]
+    obs[i + 5] = m[M_ZU_REF]
+    obs[i + 6] = m[M_ZB]
+    obs[i + 7] = m[M_ZBD]
+    obs[i + 8] = m[M_XBDD]
+    obs[i + 9] = m[M_ZBDD]
+    obs[i + 10] = m[M_VR]
+    obs[i + 11] = m[M_ZR]
+    obs[i + 12] = m[M_IMM]
+    obs[i + 13] = m[M_TENSION]
+    obs[i + 14] = m[M_CURRENT]
+    obs[i + 15] = m[M_XUD]
+    obs[i + 16] = m[M_ZUD]
+    obs[i + 17] = m[M_THB]
+    obs[i + 18] = m[M_ZETA]
+    obs[i + 19] = m[M_CLEAR]
+    obs[i + 20] = m[M_U1]
+    obs[i + 21] = m[M_U2]
+    obs[i + 22] = row[W_ACC + A_PREV0]
+    obs[i + 23] = row[W_ACC + A_PREV1]
+    clip = cfg[E_CLIP]
+    for j in range(scales.shape[0]):
+        v = obs[j] / scales[j]
+        obs[j] = min(max(v, -clip), clip)
+
+
+@njit(cache=True)
+def _accumulate(row: np.ndarray, cfg: np.ndarray) -> None:
+    """Running metrics at one physics sample."""
+    y = row[W_Y:W_Y + N_OUTPUTS]
+    acc = row[W_ACC:W_ACC + N_ACC]
+    nseg = int(cfg[E_NSEG])
+    sp = row[W_SP:W_SP + 2 * nseg].reshape((nseg, 2))
+    v_bar = setpoint_value(y[Y_TIME], sp, row[W_SPOFF], cfg[E_TAU])
+    acc[A_SUM_EV] += abs(row[W_S + S_XBD] - v_bar)
+    h = cfg[E_P0 + P_H]
+    acc[A_SUM_EZ] += abs(y[Y_ZU] - h - row[W_ZREF])
+    acc[A_N] += 1.0
+    acc[A_MIN_T] = min(acc[A_MIN_T], y[Y_TENSION])
+    acc[A_MAX_T] = max(acc[A_MAX_T], y[Y_TENSION])
+    acc[A_MIN_IMM] = min(acc[A_MIN_IMM], y[Y_VIM] / cfg[E_P0 + P_VOL])
+
+
+@njit(cache=True)
+def _fill_info(row: np.ndarray, out: np.ndarray) -> None:
+    m = row[W_M:W_M + N_MEAS]
+    acc = row[W_ACC:W_ACC + N_ACC]
+    out[O_T] = m[M_T]
+    out[O_V] = m[M_V]
+    out[O_VBAR] = m[M_VBAR]
+    out[O_EV] = m[M_V] - m[M_VBAR]
+    out[O_ZU] = m[M_ZU]
+    out[O_EZ] = m[M_ZU] - m[M_ZU_REF]
+    out[O_TENSION] = m[M_TENSION]
+    out[O_IMM] = m[M_IMM]
+    out[O_ALPHA] = m[M_AL]
+    out[O_THETA] = m[M_TH]
+    out[O_U1] = m[M_U1]
+    out[O_U2] = m[M_U2]
+    n = max(acc[A_N], 1.0)
+    out[O_MEAN_EV] = 100.0 * acc[A_SUM_EV] / n
+    out[O_MEAN_EZ] = 100.0 * acc[A_SUM_EZ] / n
+    out[O_IMPULSE] = acc[A_ENERGY]
+    out[O_MIN_T] = acc[A_MIN_T]
+    out[O_MIN_IMM] = acc[A_MIN_IMM]
+    out[O_N_SLACK] = acc[A_N_SLACK]
+    out[O_N_HANG] = acc[A_N_HANG]
+    out[O_N_FLY] = acc[A_N_FLY]
+    out[O_N_UAV] = acc[A_N_UAV]
+
+
+@njit(cache=True)
+def reset_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, obs: np.ndarray,
+               out: np.ndarray, mask: np.ndarray) -> None:
+    """Initialise outputs, metrics and observations of the rows where ``mask`` is set.
+
+    The caller has written each such row's state, current, height reference and setpoint.
+    """
+    p = cfg[E_P0:E_P0 + N_PLANT_PARAMS]
+    for b in range(ws.shape[0]):
+        if not mask[b]:
+            continue
+        row = ws[b]
+        row[W_PS:W_PS + N_PITCH_STATE] = 0.0
+        acc = row[W_ACC:W_ACC + N_ACC]
+        acc[:] = 0.0
+        acc[A_MIN_T] = np.inf
+        acc[A_MAX_T] = -np.inf
+        acc[A_MIN_IMM] = np.inf
+        plant_outputs(row[W_S:W_S + N_STATE], p, waves[b], row[W_CUR], row[W_Y:W_Y + N_OUTPUTS])
+        _accumulate(row, cfg)
+        _observe(row, cfg, waves[b], obs[b])
+        out[b, :] = 0.0
+        _fill_info(row, out[b])
+
+
+@njit(cache=True)
+def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, cmd: np.ndarray,
+              action: np.ndarray, obs: np.ndarray, out: np.ndarray) -> None:
+    p = cfg[E_P0:E_P0 + N_PLANT_PARAMS]
+    g = cfg[E_G0:E_G0 + N_PITCH_GAINS]
+    s = row[W_S:W_S + N_STATE]
+    y = row[W_Y:W_Y + N_OUTPUTS]
+    ps = row[W_PS:W_PS + N_PITCH_STATE]
+    acc = row[W_ACC:W_ACC + N_ACC]
+    cur = row[W_CUR]
+    dt = p[P_DT]
+    torque_mode = cfg[E_TORQUE_MODE] > 0.5
+    t_floor = cfg[E_T_FLOOR]
+    worst_taut = np.inf
+    worst_hang = np.inf
+    worst_fly = np.inf
+    worst_uav = np.inf
+    failed = False
+    u1_prev = y[Y_U1]
+    u1_sum = 0.0
+    nsub = int(cfg[E_NSUB])
+    for _ in range(nsub):
+        u2c = cmd[1] if torque_mode else pitch_loop(cmd[1], s[S_TH], s[S_OM], s[S_K] == 0.0, g, ps)
+        plant_advance(s, p, waves, cur, cmd[0], u2c, y)
+        plant_outputs(s, p, waves, cur, y)
+        if not (_finite(s) and _finite(y)):
+            failed = True
+            break
+        acc[A_ENERGY] += 0.5 * (u1_prev + y[Y_U1]) * dt
+        u1_prev = y[Y_U1]
+        u1_sum += y[Y_U1]
+        _accumulate(row, cfg)
+        tension = y[Y_TENSION]
+        imm = y[Y_VIM] / p[P_VOL]
+        worst_taut = min(worst_taut, taut_cable_margin(tension, t_floor))
+        worst_hang = min(worst_hang, hanging_margin(tension, s[S_AL], p),
+                         imm - cfg[E_HANG_IMM] if cfg[E_HANG_IMM] > 0.0 else np.inf)
+        worst_fly = min(worst_fly, fly_over_margin(imm, cfg[E_IMM_FLOOR]))
+        worst_uav = min(worst_uav, y[Y_ZU] - y[Y_ZETA_U] - cfg[E_CLEAR_FLOOR])
+    acc[A_STEPS] += 1.0
+    out[:] = 0.0
+    if failed:
+        out[O_TERMINATED] = 1.0
+        out[O_REASON] = R_NUMERIC
+        out[O_REWARD] = -cfg[E_R_PENALTY]
+        _fill_info(row, out)  # the measurements (and the observation) are the last finite ones
+        return
+    _observe(row, cfg, waves, obs)
+    c_slack = worst_taut <= 0.0
+    c_hang = worst_hang <= 0.0
+    c_fly = worst_fly <= 0.0
+    c_uav = worst_uav <= 0.0
+    acc[A_N_SLACK] += c_slack
+    acc[A_N_HANG] += c_hang
+    acc[A_N_FLY] += c_fly
+    acc[A_N_UAV] += c_uav
+    out[O_COST_SLACK] = c_slack
+    out[O_COST_HANG] = c_hang
+    out[O_COST_FLY] = c_fly
+    out[O_COST_UAV] = c_uav
+    out[O_COST] = c_slack + c_hang + c_fly + c_uav
+    reason = R_NONE
+    if c_slack and cfg[E_TERM_SLACK] > 0.5:
+        reason = R_SLACK
+    if c_hang and cfg[E_TERM_HANG] > 0.5:
+        reason = R_HANG
+    if c_fly and cfg[E_TERM_FLY] > 0.5:
+        reason = R_FLY
+    if c_uav and cfg[E_TERM_UAV] > 0.5:
+        reason = R_UAV
+
+    # reward terms (documented in RewardWeights)
+    m = row[W_M:W_M + N_MEAS]
+    e_v = (m[M_V] - m[M_VBAR]) / cfg[E_RS_V]
+    e_z = (m[M_ZU] - m[M_ZU_REF]) / cfg[E_RS_Z]
+    r_v = cfg[E_RW_V] * math.exp(-e_v * e_v)
+    r_z = cfg[E_RW_Z] * math.exp(-e_z * e_z)
+    r_e = -cfg[E_RW_E] * (u1_sum / nsub) / (p[P_MU] * p[P_G])
+    da0 = action[0] - acc[A_PREV0]
+    da1 = action[1] - acc[A_PREV1]
+    r_da = -cfg[E_RW_DA] * (da0 * da0 + da1 * da1)
+    tb = max(0.0, 1.0 - worst_taut / cfg[E_R_TBAND])
+    ib = max(0.0, 1.0 - worst_fly / cfg[E_R_IBAND])
+    r_m = -cfg[E_RW_M] * (tb * tb + ib * ib)
+    reward = r_v + r_z + r_e + r_da + r_m
+    if reason != R_NONE:
+        reward -= cfg[E_R_PENALTY]
+        out[O_TERMINATED] = 1.0
+    elif s[S_K] * dt >= cfg[E_DURATION] - 0.5 * dt:
+        out[O_TRUNCATED] = 1.0
+    out[O_REASON] = reason
+    out[O_REWARD] = reward
+    out[O_R_V] = r_v
+    out[O_R_Z] = r_z
+    out[O_R_E] = r_e
+    out[O_R_DA] = r_da
+    out[O_R_M] = r_m
+    acc[A_PREV0] = action[0]
+    acc[A_PREV1] = action[1]
+    # the previous action is part of the observation: refresh those two entries
+    npv = int(cfg[E_NPREV])
+    i = 3 + npv + 22
+    obs[i] = action[0]
+    obs[i + 1] = action[1]
+    _fill_info(row, out)
+
+
+@njit(cache=True)
+def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, cmds: np.ndarray,
+              actions: np.ndarray, obs: np.ndarray, out: np.ndarray) -> None:
+    """One control step of every row: physical commands ``cmds`` (B, 2) = (thrust command in N,
+    pitch command in rad or torque command in N m), normalised ``actions`` (B, 2) for the
+    action-rate term and the observation."""
+    for b in range(ws.shape[0]):
+        _step_row(ws[b], cfg, waves[b], cmds[b], actions[b], obs[b], out[b])
+
+
+@njit(cache=True, parallel=True)
+def step_rows_parallel(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, cmds: np.ndarray,
+                       actions: np.ndarray, obs: np.ndarray, out: np.ndarray) -> None:
+    """:func:`step_rows` with the rows spread over threads."""
+    for b in prange(ws.shape[0]):
+        _step_row(ws[b], cfg, waves[b], cmds[b], actions[b], obs[b], out[b])

@@ -1,0 +1,416 @@
+"""``uavbuoy/UAVBuoy-v0``: a quadrotor tows a floating buoy through a cable over the sea."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from importlib.metadata import entry_points
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from uavbuoy_gym.attitude import PitchLoopGains
+from uavbuoy_gym.envs import core
+from uavbuoy_gym.envs.config import EnvConfig, make_config, resolve_scenario
+from uavbuoy_gym.envs.observation import observation_entries
+from uavbuoy_gym.layout import N_STATE, S_AL, S_TH, S_XB, S_ZB, pack_plant
+from uavbuoy_gym.plant import initial_state
+from uavbuoy_gym.scenario import ConfigError, Scenario
+from uavbuoy_gym.sea import Sea
+from uavbuoy_gym.setpoint import SpeedProfile, pack_setpoint
+
+__all__ = ["UAVBuoyEnv"]
+
+REFERENCE_POLICY_GROUP = "uavbuoy_gym.reference_policies"
+
+
+def load_reference_policy(name: str, env: UAVBuoyEnv) -> Any:
+    """The reference policy ``name`` (an entry point of group ``uavbuoy_gym.reference_policies``,
+    e.g. ``fsvc`` from ``agents``), built for ``env``."""
+    found = {ep.name: ep for ep in entry_points(group=REFERENCE_POLICY_GROUP)}
+    if name not in found:
+        raise ConfigError(
+            f"residual_reference: unknown reference policy {name!r}; allowed: "
+            f"{', '.join(sorted(found)) or '(none installed)'}"
+        )
+    return found[name].load().for_env(env)
+
+
+class UAVBuoyEnv(gym.Env):
+    """
+    ## Description
+
+    A quadrotor UAV tows a floating buoy across the sea through a 7 m cable, in the vertical
+    plane (Kourani & Daher, "A Tethered Quadrotor UAV-Buoy System for Marine Locomotion",
+    ICRA 2021). The buoy must track a filtered surge-velocity setpoint while the UAV holds its
+    altitude, the cable stays taut, the buoy is not lifted out of the water by the cable
+    (hanging) and does not jump over a wave (fly-over). Waves are linear deep-water components
+    with Stokes drift and currents. The physics runs at its own step (2 ms) with several
+    substeps per control step; the paper's inner pitch loop runs inside the env at the physics
+    rate in the default action mode.
+
+    ## Action Space
+
+    `Box(-1, 1, (2,), float32)`; out-of-range values are clipped, NaN or inf raise `ValueError`.
+
+    | mode | a[0] | a[1] |
+    |---|---|---|
+    | `thrust_pitch` | thrust command -> `thrust_range` (0..80 N) | pitch -> +-`pitch_range` |
+    | `thrust_torque` | thrust command as above | torque -> +-`torque_range` (0.8 N m) |
+    | `residual` | + `residual_thrust_range` (5 N) | + `residual_pitch_range` (0.1 rad) |
+
+    `thrust_pitch` (default) maps a[1] to a pitch command (+-pi/4 rad) that the paper's pitch
+    loop tracks inside the env; in `residual` mode the action is a correction added to the
+    reference policy's (the FSVC's) thrust and pitch commands.
+
+    ## Observation Space
+
+    `Box(-clip, clip, (n,), float64)` with `clip = observation_clip` (50). Entry = physical
+    value / fixed scale; `env.unwrapped.observation_index` maps names to indices and
+    `env.unwrapped.observation_table()` lists name, unit, scale and meaning. With the default
+    preview (0.5, 1, 2 s) there are 30 entries (32 in `residual` mode): tracking error e_V,
+    V-bar and its rate, V-bar preview, alpha and rate, UAV pitch and rate, altitude error and
+    reference, buoy heave state and accelerations, water-relative velocity, immersion ratio,
+    tension, current, UAV velocity, buoy pitch, wave elevation, UAV clearance, applied thrust
+    and torque, previous action (and the reference policy's action in residual mode).
+
+    ## Rewards
+
+    Per control step: `w_V exp(-(e_V/s_V)^2) + w_z exp(-(e_z/s_z)^2) - w_E u1/(m_u g)
+    - w_da |a - a_prev|^2 - w_m (b_T^2 + b_V^2)`, with `b_T = max(0, 1 - margin_T/band_T)` the
+    taut-cable margin's intrusion into a band above the floor and `b_V` the same for the
+    immersion ratio; `- termination_penalty` once when a constraint ends the episode. Weights in
+    `reward` (`RewardWeights`): 1.0, 0.25 m/s, 0.5, 0.5 m, 0.05, 0.1, 0.5, 5 N, 0.1, 100.
+
+    ## Starting State
+
+    The scenario's (the authors' initial conditions, spec section 8): the buoy at rest relative
+    to the water at its design immersion, the cable at 45 deg, the UAV at the authors' trim
+    pitch. Wave phases are drawn uniformly in [-pi, pi) from the env's `np_random` (unless
+    `random_phases=False`), the setpoint is the scenario's or a random piecewise profile
+    (`setpoint="random"`). `reset(options={"phases": [...], "setpoint": {"times": [...],
+    "speeds": [...]}})` replays given ones; `info["sea_phases"]`, `info["setpoint_times"]` and
+    `info["setpoint_speeds"]` report what was drawn.
+
+    ## Episode End
+
+    Termination (`terminated=True`, `info["termination_reason"]`), each switchable in
+    `termination`: `slack_cable` (T <= `tension_floor`, 0 N), `buoy_hanging` (T >= (m_b + m_c) g /
+    sin(alpha), eq. 6), `fly_over` (V_im / V_b <= `immersion_floor`, eq. 7), `uav_water_contact`
+    (UAV below the surface), `numerical_failure` (a non-finite state; always). Constraints are
+    checked at every physics substep. Truncation: only the time limit, `episode_duration`
+    (60 s, 3000 steps at 50 Hz). `info["cost"]` is the number of constraints violated during the
+    step (Safety-Gymnasium convention), with `info["cost_<reason>"]` per constraint.
+    `info["is_success"]` (at the episode end): no violation and mean |e_V| below
+    `success_max_velocity_error`.
+
+    ## Arguments
+
+    Every field of `uavbuoy_gym.envs.config.EnvConfig` is a keyword of `gymnasium.make`, and
+    `config="file.yaml"` reads them from a file first. Main ones: `scenario` (a name in
+    `configs/scenarios` or a YAML path; default `icra2021_c2`), `profile` (`default` or
+    `icra2021`), `control_frequency` (50 Hz), `episode_duration` (60 s), `action_mode`,
+    `setpoint`, `random_phases`, `reward`, `termination`, `render_mode`. When changing
+    `episode_duration` or `control_frequency`, pass the matching `max_episode_steps` to
+    `gymnasium.make` (or -1): the registered one is 3000.
+
+    ## Version History
+
+    * v0: initial release.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+
+    def __init__(self, config: str | None = None, render_mode: str | None = None,
+                 **kwargs: Any) -> None:
+        cfg = make_config(config, render_mode=render_mode, **kwargs)
+        self.config: EnvConfig = cfg
+        self.render_mode = cfg.render_mode
+        self.scenario: Scenario = resolve_scenario(cfg)
+        plant = self.scenario.plant
+        dt = plant.options.dt
+        n_sub = round(1.0 / (cfg.control_frequency * dt))
+        if n_sub < 1 or abs(n_sub * dt * cfg.control_frequency - 1.0) > 1e-9:
+            raise ConfigError(
+                f"control_frequency: {cfg.control_frequency} Hz is not the physics rate "
+                f"{1 / dt:g} Hz divided by a whole number (e.g. 50, 100, 250, 500)"
+            )
+        self.physics_dt = dt
+        self.n_substeps = n_sub
+        self.control_dt = n_sub * dt
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_dt)}
+        duration = cfg.episode_duration or self.scenario.duration
+        self.episode_duration = duration
+        self.max_steps = round(duration / self.control_dt)
+        self.residual = cfg.action_mode == "residual"
+        self.entries = observation_entries(cfg.preview_horizons, self.residual)
+        self.observation_index = {e.name: i for i, e in enumerate(self.entries)}
+        self.observation_scales = np.array([e.scale for e in self.entries])
+        n_obs = len(self.entries)
+        self.observation_space = spaces.Box(-cfg.observation_clip, cfg.observation_clip,
+                                            (n_obs,), np.float64)
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self._cfg_vec = self._pack_config(n_obs)
+        seg_cap = math.ceil(duration / cfg.random_setpoint.segment_duration_range[0]) + 1
+        self._n_seg = max(len(self.scenario.setpoint.times), seg_cap)
+        self._cfg_vec[core.E_NSEG] = self._n_seg
+        self._ws = np.zeros((1, core.workspace_width(self._n_seg)))
+        self._waves = np.zeros((1, len(self.scenario.sea.components), 6))
+        self._obs = np.zeros((1, n_obs))
+        self._out = np.zeros((1, core.N_OUT))
+        self._cmd = np.zeros((1, 2))
+        self._act = np.zeros((1, 2))
+        self._mask = np.ones(1, dtype=np.bool_)
+        self._ref_action = np.zeros(2)
+        self._reference = load_reference_policy(cfg.residual_reference, self) if self.residual \
+            else None
+        self._renderer = None
+        self._needs_reset = True
+
+    # --- construction helpers -----------------------------------------------------------
+    def _pack_config(self, n_obs: int) -> np.ndarray:
+        cfg = self.config
+        plant = self.scenario.plant
+        t = cfg.termination
+        r = cfg.reward
+        head = np.zeros(core.E_P0)
+        head[core.E_NSUB] = self.n_substeps
+        head[core.E_TORQUE_MODE] = cfg.action_mode == "thrust_torque"
+        head[core.E_TAU] = self.scenario.setpoint.filter_time_constant
+        head[core.E_NPREV] = len(cfg.preview_horizons)
+        head[core.E_CLIP] = cfg.observation_clip
+        head[core.E_T_FLOOR] = t.tension_floor
+        head[core.E_TERM_SLACK] = t.terminate_on_slack
+        head[core.E_HANG_IMM] = t.hanging_immersion_floor
+        head[core.E_TERM_HANG] = t.terminate_on_hanging
+        head[core.E_IMM_FLOOR] = t.immersion_floor
+        head[core.E_TERM_FLY] = t.terminate_on_fly_over
+        head[core.E_CLEAR_FLOOR] = t.uav_clearance_floor
+        head[core.E_TERM_UAV] = t.terminate_on_uav_water
+        head[core.E_RW_V], head[core.E_RS_V] = r.velocity, r.velocity_scale
+        head[core.E_RW_Z], head[core.E_RS_Z] = r.altitude, r.altitude_scale
+        head[core.E_RW_E], head[core.E_RW_DA], head[core.E_RW_M] = r.effort, r.action_rate, r.margin
+        head[core.E_R_TBAND], head[core.E_R_IBAND] = r.tension_band, r.immersion_band
+        head[core.E_R_PENALTY] = r.termination_penalty
+        head[core.E_DURATION] = self.episode_duration
+        pitch = PitchLoopGains().pack(plant.uav.inertia, plant.options.dt)
+        scales = self.observation_scales
+        return np.concatenate([head, pack_plant(plant), pitch,
+                               np.asarray(cfg.preview_horizons, dtype=float), scales])
+
+    def observation_table(self) -> list[tuple[str, str, float, str]]:
+        """(name, unit, scale, description) of each observation entry."""
+        return [(e.name, e.unit, e.scale, e.description) for e in self.entries]
+
+    # --- episode ---------------------------------------------------------------------------
+    def _draw_setpoint(self) -> SpeedProfile:
+        rs = self.config.random_setpoint
+        times, speeds = [0.0], []
+        while True:
+            speeds.append(float(self.np_random.uniform(*rs.speed_range)))
+            nxt = times[-1] + float(self.np_random.uniform(*rs.segment_duration_range))
+            if nxt >= self.episode_duration:
+                break
+            times.append(nxt)
+        return SpeedProfile(tuple(times), tuple(speeds),
+                            self.scenario.setpoint.filter_time_constant)
+
+    def _episode_scenario(self, options: dict[str, Any]) -> Scenario:
+        unknown = set(options) - {"phases", "setpoint"}
+        if unknown:
+            raise ValueError(f"reset options: unknown key {sorted(unknown)[0]!r}; allowed: "
+                             "phases, setpoint")
+        sea = self.scenario.sea
+        n = len(sea.components)
+        if "phases" in options:
+            phases = np.asarray(options["phases"], dtype=float)
+            if phases.shape != (n,) or not np.all(np.isfinite(phases)):
+                raise ValueError(f"reset options: phases must be {n} finite numbers (rad), "
+                                 f"got {options['phases']!r}")
+        elif self.config.random_phases:
+            phases = self.np_random.uniform(-np.pi, np.pi, n)
+        else:
+            phases = np.array([c.phase for c in sea.components])
+        if "setpoint" in options:
+            sp = options["setpoint"]
+            try:
+                profile = SpeedProfile(tuple(sp["times"]), tuple(sp["speeds"]),
+                                       sp.get("filter_time_constant",
+                                              self.scenario.setpoint.filter_time_constant))
+            except (KeyError, TypeError, ValueError) as exc:
+                raise ValueError(f"reset options: setpoint needs times and speeds ({exc})") \
+                    from None
+        elif self.config.setpoint == "random":
+            profile = self._draw_setpoint()
+        else:
+            profile = self.scenario.setpoint
+        if len(profile.times) > self._n_seg:
+            raise ValueError(f"reset options: setpoint has {len(profile.times)} segments, at "
+                             f"most {self._n_seg} fit this env")
+        new_sea = Sea(sea.components, sea.current_tidal, sea.current_wind).with_phases(phases) \
+            if n else sea
+        return dataclasses.replace(self.scenario, sea=new_sea, setpoint=profile)
+
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        sc = self._episode_scenario(options or {})
+        self._episode = sc
+        plant = sc.plant
+        q0, qd0 = sc.initial_buoy()
+        theta0, thrust0 = sc.initial_pitch_and_thrust()
+        row = self._ws[0]
+        row[:] = 0.0
+        row[core.W_S:core.W_S + N_STATE] = initial_state(plant, q0, qd0, theta0,
+                                                          sc.initial.omega_u, thrust0)
+        removed, added = sc.setpoint_offsets()
+        steps, offset, _ = pack_setpoint(sc.setpoint, removed, added)
+        sp = np.zeros((self._n_seg, 2))
+        sp[:, 0] = np.inf
+        sp[: len(steps)] = steps
+        row[core.W_SP:] = sp.ravel()
+        row[core.W_SPOFF] = offset
+        row[core.W_CUR] = sc.sea.current
+        row[core.W_ZREF] = sc.altitude_ref()
+        self._waves[0] = sc.packed_sea()
+        core.reset_rows(self._ws, self._cfg_vec, self._waves, self._obs, self._out, self._mask)
+        self._needs_reset = False
+        self._last_obs = self._obs[0].copy()
+        if self._reference is not None:
+            self._reference.reset()
+            self._update_reference()
+        info = self._info(terminated=False, truncated=False)
+        info["sea_phases"] = [c.phase for c in sc.sea.components]
+        info["setpoint_times"] = list(sc.setpoint.times)
+        info["setpoint_speeds"] = list(sc.setpoint.speeds)
+        if self.render_mode == "human":
+            self.render()
+        return self._last_obs.copy(), info
+
+    def _update_reference(self) -> None:
+        """Reference command for the next step, shown to the agent in the observation."""
+        u1c, theta_c = self._reference.command(self._obs[0])
+        lo, hi = self.config.thrust_range
+        self._ref_cmd = (u1c, theta_c)
+        a0 = (u1c - lo) / (hi - lo) * 2.0 - 1.0
+        a1 = theta_c / self.config.pitch_range
+        self._obs[0, self.observation_index["ref_action_0"]] = a0
+        self._obs[0, self.observation_index["ref_action_1"]] = a1
+        self._last_obs = self._obs[0].copy()
+
+    def _command(self, a: np.ndarray) -> tuple[float, float]:
+        cfg = self.config
+        lo, hi = cfg.thrust_range
+        if cfg.action_mode == "residual":
+            u1c = min(max(self._ref_cmd[0] + cfg.residual_thrust_range * a[0], lo), hi)
+            lim = cfg.pitch_range
+            theta_c = min(max(self._ref_cmd[1] + cfg.residual_pitch_range * a[1], -lim), lim)
+            return u1c, theta_c
+        u1c = lo + (a[0] + 1.0) * 0.5 * (hi - lo)
+        if cfg.action_mode == "thrust_torque":
+            return u1c, a[1] * cfg.torque_range
+        return u1c, a[1] * cfg.pitch_range
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step() (and after an episode ended)")
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape not in ((2,), (1, 2)):
+            raise ValueError(f"action must have shape (2,), got {a.shape}")
+        a = a.reshape(2)
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action contains NaN or inf: {a.tolist()}")
+        a = np.clip(a, -1.0, 1.0)
+        self._cmd[0] = self._command(a)
+        self._act[0] = a
+        core.step_rows(self._ws, self._cfg_vec, self._waves, self._cmd, self._act, self._obs,
+                       self._out)
+        out = self._out[0]
+        terminated = bool(out[core.O_TERMINATED])
+        truncated = bool(out[core.O_TRUNCATED])
+        if int(out[core.O_REASON]) == core.R_NUMERIC:
+            self._obs[0] = self._last_obs
+        elif self._reference is not None and not (terminated or truncated):
+            self._update_reference()
+        else:
+            self._last_obs = self._obs[0].copy()
+        if terminated or truncated:
+            self._needs_reset = True
+        info = self._info(terminated, truncated)
+        if self.render_mode == "human":
+            self.render()
+        return self._last_obs.copy(), float(out[core.O_REWARD]), terminated, truncated, info
+
+    def _info(self, terminated: bool, truncated: bool) -> dict[str, Any]:
+        out = self._out[0]
+        info = dict(zip(core.INFO_KEYS, out[core.O_T:].tolist(), strict=True))
+        reason = int(out[core.O_REASON])
+        info["termination_reason"] = core.REASONS[reason] if terminated else None
+        info["cost"] = float(out[core.O_COST])
+        info["cost_slack_cable"] = float(out[core.O_COST_SLACK])
+        info["cost_buoy_hanging"] = float(out[core.O_COST_HANG])
+        info["cost_fly_over"] = float(out[core.O_COST_FLY])
+        info["cost_uav_water_contact"] = float(out[core.O_COST_UAV])
+        info["reward_terms"] = {
+            "velocity": float(out[core.O_R_V]), "altitude": float(out[core.O_R_Z]),
+            "effort": float(out[core.O_R_E]), "action_rate": float(out[core.O_R_DA]),
+            "margin": float(out[core.O_R_M]),
+        }
+        if terminated or truncated:
+            violations = sum(info[k] for k in ("n_slack_cable", "n_buoy_hanging", "n_fly_over",
+                                               "n_uav_water_contact"))
+            info["is_success"] = bool(
+                not terminated and violations == 0
+                and info["mean_abs_eV_cm_s"] / 100.0 < self.config.success_max_velocity_error
+            )
+        return info
+
+    # --- rendering -----------------------------------------------------------------------
+    def render_state(self) -> Any:
+        """The quantities a frame shows (for :mod:`uavbuoy_gym.envs.rendering`)."""
+        from uavbuoy_gym.envs.rendering import RenderState
+
+        row = self._ws[0]
+        s = row[core.W_S:core.W_S + N_STATE]
+        m = row[core.W_M:]
+        from uavbuoy_gym.measurements import M_TENSION, M_THB, M_U1, M_V, M_VBAR
+
+        plant = self.scenario.plant
+        return RenderState(
+            t=float(row[core.W_Y + 19]), x_b=float(s[S_XB]), z_b=float(s[S_ZB]),
+            alpha=float(s[S_AL]), theta_u=float(s[S_TH]), thrust=float(m[M_U1]),
+            tension=float(m[M_TENSION]), cable_length=plant.cable.length,
+            buoy_length=plant.buoy.length, buoy_height=plant.buoy.height,
+            buoy_pitch=float(m[M_THB]), waves=self._waves[0], mean_level=plant.water.mean_level,
+            v_buoy=float(m[M_V]), v_ref=float(m[M_VBAR]),
+        )
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        from uavbuoy_gym.envs.rendering import HumanWindow, Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer()
+            self._window = HumanWindow() if self.render_mode == "human" else None
+        frame = self._renderer.render(self.render_state())
+        if self.render_mode == "human":
+            self._window.show(frame, self.metadata["render_fps"])
+            return None
+        return frame
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            if getattr(self, "_window", None) is not None:
+                self._window.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        state.pop("_window", None)
+        return state
