@@ -169,5 +169,6 @@ def simulate(
     pitch_gains = (pitch or PitchLoopGains()).pack(p.uav.inertia, dt)
     log = np.zeros((n_steps + 1, N_LOG))
     _run(law, gains, law_state.copy(), s, pack_plant(p), scenario.packed_sea(),
-         scenario.sea.current, sp, sp_offset, sp_tau, scenario.altitude_ref(), pitch_gains, n_steps, log)
+         scenario.sea.current, sp, sp_offset, sp_tau, scenario.altitude_ref(), pitch_gains,
+         n_steps, log)
     return _trace_from_log(log, scenario, law_outputs)

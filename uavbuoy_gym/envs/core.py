@@ -137,7 +137,11 @@ R_NONE, R_SLACK, R_HANG, R_FLY, R_UAV, R_NUMERIC = range(6)
 
 @njit(cache=True)
 def _finite(a: np.ndarray) -> bool:
-    return all(math.isfinite(v) for v in a)
+    # an explicit loop: numba compiles no generator expressions
+    for v in a:  # noqa: SIM110
+        if not math.isfinite(v):
+            return False
+    return True
 
 
 @njit(cache=True)
