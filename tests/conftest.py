@@ -24,7 +24,6 @@ from agents.metrics import trace_metrics
 from uavbuoy_gym.scenario import Scenario, load_scenario
 
 
-
 def _disable_runner_disk_cache() -> None:
     from numba.core.caching import NullCache
 

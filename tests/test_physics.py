@@ -4,6 +4,7 @@ constraint margins, filter coefficients and power models, pinned against the spe
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -23,7 +24,9 @@ from uavbuoy_gym.attitude import (
 )
 from uavbuoy_gym.constraints import fly_over_margin, hanging_margin, taut_cable_margin
 from uavbuoy_gym.dynamics import (
-    accelerations,
+    accelerations as _accelerations_kernel,
+)
+from uavbuoy_gym.dynamics import (
     mass_matrix,
     solve_sym3,
     tension_buoy_side,
@@ -61,6 +64,15 @@ from uavbuoy_gym.sea import (
 G = 9.81
 H = 10.0
 PROFILES = ("icra2021", "default")
+
+
+def accelerations(alpha, xbd, zbd, ald, theta_u, u1, u2, theta_b, v_im, a_wt, vwx, vwz, p):
+    """``uavbuoy_gym.dynamics.accelerations`` with the buoy pitch as an angle, whether the
+    kernel takes the angle or its sine and cosine."""
+    names = inspect.signature(_accelerations_kernel.py_func).parameters
+    pitch = (theta_b,) if "theta_b" in names else (math.sin(theta_b), math.cos(theta_b))
+    return _accelerations_kernel(alpha, xbd, zbd, ald, theta_u, u1, u2, *pitch, v_im, a_wt,
+                                 vwx, vwz, p)
 
 
 # --------------------------------------------------------------------------------------

@@ -37,24 +37,22 @@ def solve_sym3(
 
 
 @njit(cache=True)
-def mass_matrix_entries(theta_b: float, alpha: float, p: np.ndarray) -> tuple[float, ...]:
-    """Upper triangle (M11, M12, M13, M22, M23, M33) of the 3x3 inertia matrix (spec 2.5)."""
-    mb11, mb22, mb12 = added_mass_earth(theta_b, p)
+def mass_matrix_entries(
+    sb: float, cb: float, sa: float, ca: float, p: np.ndarray
+) -> tuple[float, float, float, float, float, float]:
+    """Upper triangle (M11, M12, M13, M22, M23, M33) of the 3x3 inertia matrix (spec 2.5), for
+    a buoy pitch of sine/cosine ``sb, cb`` and an elevation of sine/cosine ``sa, ca``."""
+    mb11, mb22, mb12 = added_mass_earth(sb, cb, p)
     mt = p[P_MU] + p[P_MC]
     ma = p[P_MA]
-    return (
-        mb11 + mt,
-        mb12,
-        -ma * math.sin(alpha),
-        mb22 + mt,
-        ma * math.cos(alpha),
-        p[P_JA],
-    )
+    return mb11 + mt, mb12, -ma * sa, mb22 + mt, ma * ca, p[P_JA]
 
 
 def mass_matrix(theta_b: float, alpha: float, p: np.ndarray) -> np.ndarray:
     """The full symmetric inertia matrix M(theta_b, alpha) (kg, kg m, kg m^2)."""
-    m11, m12, m13, m22, m23, m33 = mass_matrix_entries(theta_b, alpha, p)
+    m11, m12, m13, m22, m23, m33 = mass_matrix_entries(
+        math.sin(theta_b), math.cos(theta_b), math.sin(alpha), math.cos(alpha), p
+    )
     return np.array([[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]])
 
 
@@ -67,7 +65,8 @@ def accelerations(
     theta_u: float,
     u1: float,
     u2: float,
-    theta_b: float,
+    sb: float,
+    cb: float,
     v_im: float,
     wetted_area: float,
     vwx: float,
@@ -77,7 +76,8 @@ def accelerations(
     """q_ddot = M^-1 (U - C q_dot - D eta - G) and theta_u_ddot = u2 / J_u (spec 2.8).
 
     Args are SI: angles (rad), velocities (m/s, rad/s), applied thrust u1 (N) and torque
-    u2 (N m), immersed volume (m^3), wetted area (m^2), water velocity at the buoy (m/s).
+    u2 (N m), sine and cosine of the buoy pitch, immersed volume (m^3), wetted area (m^2),
+    water velocity at the buoy (m/s).
     Returns ``(x_b_ddot, z_b_ddot, alpha_ddot, theta_u_ddot)``.
     """
     g = p[P_G]
@@ -86,18 +86,20 @@ def accelerations(
     ca = math.cos(alpha)
     eta_x = xbd - vwx
     eta_z = zbd - vwz
-    d11, d22, d12 = damping_earth(theta_b, eta_x, eta_z, wetted_area, p)
-    m11, m12, m13, m22, m23, m33 = mass_matrix_entries(theta_b, alpha, p)
+    d11, d22, d12 = damping_earth(sb, cb, eta_x, eta_z, wetted_area, p)
+    m11, m12, m13, m22, m23, m33 = mass_matrix_entries(sb, cb, sa, ca, p)
     ald2 = ald * ald
-    rhs1 = u1 * math.sin(theta_u) + ma * ca * ald2 - (d11 * eta_x + d12 * eta_z)
+    st = math.sin(theta_u)
+    ct = math.cos(theta_u)
+    rhs1 = u1 * st + ma * ca * ald2 - (d11 * eta_x + d12 * eta_z)
     rhs2 = (
-        u1 * math.cos(theta_u)
+        u1 * ct
         + p[P_RHO] * g * v_im
         + ma * sa * ald2
         - (d12 * eta_x + d22 * eta_z)
         - (p[P_MB] + p[P_MU] + p[P_MC]) * g
     )
-    rhs3 = u1 * p[P_L] * math.cos(theta_u + alpha) - p[P_GA] * g * ca
+    rhs3 = u1 * p[P_L] * (ct * ca - st * sa) - p[P_GA] * g * ca  # cos(theta_u + alpha)
     xdd, zdd, add = solve_sym3(m11, m12, m13, m22, m23, m33, rhs1, rhs2, rhs3)
     return xdd, zdd, add, u2 / p[P_JU]
 
@@ -124,6 +126,8 @@ def tension_buoy_side(
 
     T = (M_b11 x'' + M_b12 z'' + D_11 V_r + D_12 z~') / cos(alpha).
     """
-    mb11, _, mb12 = added_mass_earth(theta_b, p)
-    d11, _, d12 = damping_earth(theta_b, eta_x, eta_z, wetted_area, p)
+    sb = math.sin(theta_b)
+    cb = math.cos(theta_b)
+    mb11, _, mb12 = added_mass_earth(sb, cb, p)
+    d11, _, d12 = damping_earth(sb, cb, eta_x, eta_z, wetted_area, p)
     return (mb11 * xdd + mb12 * zdd + d11 * eta_x + d12 * eta_z) / math.cos(alpha)

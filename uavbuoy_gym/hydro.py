@@ -24,7 +24,10 @@ from uavbuoy_gym.layout import (
     P_LB,
     P_MB,
     P_NU,
+    P_PITCH_COS,
     P_PITCH_LIMIT,
+    P_PITCH_SIN,
+    P_PITCH_TAN,
     P_RE_MIN,
     P_RHO,
 )
@@ -35,6 +38,19 @@ def buoy_pitch(theta_w: float, p: np.ndarray) -> float:
     """Buoy pitch from the wave slope, eq_buoy_tilt_angle, clipped as the model does (rad)."""
     lim = p[P_PITCH_LIMIT]
     return min(max(theta_w, -lim), lim)
+
+
+@njit(cache=True)
+def buoy_pitch_sincos(slope: float, p: np.ndarray) -> tuple[float, float]:
+    """(sin, cos) of the clipped buoy pitch atan(slope) without evaluating the angle.
+
+    sin(atan s) = s / sqrt(1 + s^2) and cos(atan s) = 1 / sqrt(1 + s^2); past the clip the
+    pitch is the limit, whose sine and cosine are in ``p``.
+    """
+    if abs(slope) > p[P_PITCH_TAN]:
+        return math.copysign(p[P_PITCH_SIN], slope), p[P_PITCH_COS]
+    c = 1.0 / math.sqrt(1.0 + slope * slope)
+    return slope * c, c
 
 
 @njit(cache=True)
@@ -67,34 +83,32 @@ def skin_friction_coefficient(speed: float, p: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def added_mass_earth(theta_b: float, p: np.ndarray) -> tuple[float, float, float]:
-    """Buoy inertia with added mass in the earth frame, R M'_b R^T (spec 2.5).
+def added_mass_earth(s: float, c: float, p: np.ndarray) -> tuple[float, float, float]:
+    """Buoy inertia with added mass in the earth frame, R M'_b R^T (spec 2.5), for a buoy
+    pitch of sine ``s`` and cosine ``c``.
 
-    Returns ``(M_b11, M_b22, M_b12)`` (kg).
+    Returns ``(M_b11, M_b22, M_b12)`` (kg); sin(2 theta_b) / 2 = s c.
     """
     m11 = p[P_MB] + p[P_A11]
     m22 = p[P_MB] + p[P_A33]
-    s = math.sin(theta_b)
-    c = math.cos(theta_b)
     return (
         m22 * s * s + m11 * c * c,
         m11 * s * s + m22 * c * c,
-        math.sin(2.0 * theta_b) * (m22 - m11) / 2.0,
+        s * c * (m22 - m11),
     )
 
 
 @njit(cache=True)
 def damping_earth(
-    theta_b: float, eta_x: float, eta_z: float, wetted_area: float, p: np.ndarray
+    s: float, c: float, eta_x: float, eta_z: float, wetted_area: float, p: np.ndarray
 ) -> tuple[float, float, float]:
     """Radiation plus skin-friction damping in the earth frame, R D'_b R^T (eq_buoy_body_damping).
 
-    ``eta_x, eta_z`` are the buoy's velocity relative to the water in the earth frame (m/s).
+    ``s, c`` are the sine and cosine of the buoy pitch, ``eta_x, eta_z`` the buoy's velocity
+    relative to the water in the earth frame (m/s).
     Returns ``(D_11, D_22, D_12)`` (N s/m). The switches in ``p`` select the model's
     rotation, friction line and heave selector (spec 2.6, 11.9, 11.11).
     """
-    s = math.sin(theta_b)
-    c = math.cos(theta_b)
     if p[P_FRAME_AUTHORS] > 0.5:
         nu_x = c * eta_x + s * eta_z
         nu_z = -s * eta_x + c * eta_z
@@ -117,5 +131,5 @@ def damping_earth(
     return (
         d_z * s * s + d_x * c * c,
         d_x * s * s + d_z * c * c,
-        math.sin(2.0 * theta_b) * (d_z - d_x) / 2.0,
+        s * c * (d_z - d_x),
     )

@@ -49,8 +49,11 @@ from uavbuoy_gym.params import PlantParams
     P_PITCH_ZERO0,  # 1: theta_b = 0 at k = 0
     P_TENSION_FD,  # 1: tension from the doubly differenced UAV position
     P_VOL,  # buoy volume (m^3)
-) = range(35)
-N_PLANT_PARAMS = 35
+    P_PITCH_TAN,  # tan, sin and cos of the pitch clip (-)
+    P_PITCH_SIN,
+    P_PITCH_COS,
+) = range(38)
+N_PLANT_PARAMS = 38
 
 # --- plant state vector ----------------------------------------------------------------
 (
@@ -137,4 +140,8 @@ def pack_plant(p: PlantParams) -> np.ndarray:
     v[P_PITCH_ZERO0] = o.buoy_pitch_zero_at_start
     v[P_TENSION_FD] = o.tension == "finite_difference"
     v[P_VOL] = p.buoy.volume
+    lim = v[P_PITCH_LIMIT]
+    v[P_PITCH_TAN] = np.inf if np.isinf(lim) else np.tan(lim)
+    v[P_PITCH_SIN] = 1.0 if np.isinf(lim) else np.sin(lim)
+    v[P_PITCH_COS] = 0.0 if np.isinf(lim) else np.cos(lim)
     return v

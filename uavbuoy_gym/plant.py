@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from uavbuoy_gym.dynamics import accelerations, tension_radial
-from uavbuoy_gym.hydro import buoy_pitch, immersion
+from uavbuoy_gym.hydro import buoy_pitch_sincos, immersion
 from uavbuoy_gym.layout import (
     N_OUTPUTS,
     N_STATE,
@@ -69,7 +69,7 @@ from uavbuoy_gym.layout import (
     Y_ZUD,
 )
 from uavbuoy_gym.params import PlantParams
-from uavbuoy_gym.sea import sea_kinematics, surface_elevation
+from uavbuoy_gym.sea import sea_point, surface_elevation
 
 __all__ = ["derivatives", "initial_state", "plant_advance", "plant_outputs"]
 
@@ -84,15 +84,19 @@ def derivatives(
 
     ``y1, y2`` are the rotor-lag outputs before saturation (N, N m), ``first`` marks k = 0 (the
     model forces theta_b(0) = 0 there). Returns ``(x_b'', z_b'', alpha'', theta_u'', u1, u2,
-    V_im, A_wt, zeta, v_wx, v_wz, theta_w, theta_b)``.
+    V_im, A_wt, zeta, v_wx, v_wz, slope, sin theta_b)`` where slope = tan theta_w.
     """
-    zeta, vwx, vwz, thw = sea_kinematics(waves, current, xb, zb, t, p[P_H])
-    thb = 0.0 if (first and p[P_PITCH_ZERO0] > 0.5) else buoy_pitch(thw, p)
+    zeta, vwx, vwz, slope = sea_point(waves, current, xb, zb, t, p[P_H])
+    if first and p[P_PITCH_ZERO0] > 0.5:
+        sb, cb = 0.0, 1.0
+    else:
+        sb, cb = buoy_pitch_sincos(slope, p)
     u1 = min(max(y1, p[P_U1_MIN]), p[P_U1_MAX])
     u2 = min(max(y2, -p[P_U2_MAX]), p[P_U2_MAX])
     v_im, awt = immersion(zeta, zb, p)
-    xdd, zdd, add, thdd = accelerations(al, xbd, zbd, ald, th, u1, u2, thb, v_im, awt, vwx, vwz, p)
-    return xdd, zdd, add, thdd, u1, u2, v_im, awt, zeta, vwx, vwz, thw, thb
+    xdd, zdd, add, thdd = accelerations(al, xbd, zbd, ald, th, u1, u2, sb, cb, v_im, awt,
+                                        vwx, vwz, p)
+    return xdd, zdd, add, thdd, u1, u2, v_im, awt, zeta, vwx, vwz, slope, sb
 
 
 @njit(cache=True)
@@ -103,7 +107,7 @@ def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     k = s[S_K]
     t = k * dt
     al = s[S_AL]
-    xdd, zdd, add, thdd, u1, u2, v_im, awt, zeta, vwx, vwz, thw, thb = derivatives(
+    xdd, zdd, add, thdd, u1, u2, v_im, awt, zeta, vwx, vwz, slope, sb = derivatives(
         s[S_XB], s[S_ZB], al, s[S_XBD], s[S_ZBD], s[S_ALD], s[S_TH],
         s[S_Y1], s[S_Y2], t, k == 0.0, p, waves, current,
     )
@@ -131,8 +135,8 @@ def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     y[Y_ZETA] = zeta
     y[Y_VWX] = vwx
     y[Y_VWZ] = vwz
-    y[Y_THW] = thw
-    y[Y_THB] = thb
+    y[Y_THW] = math.atan(slope)
+    y[Y_THB] = math.asin(sb)
     y[Y_TENSION] = tension_radial(u1, al, s[S_TH], radial, p)
     y[Y_XUD] = xud
     y[Y_ZUD] = zud

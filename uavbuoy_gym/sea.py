@@ -23,6 +23,7 @@ __all__ = [
     "WaveComponent",
     "pack_sea",
     "sea_kinematics",
+    "sea_point",
     "stokes_drift",
     "wavenumber",
 ]
@@ -106,6 +107,15 @@ def pack_sea(sea: Sea, gravity: float, stokes_height: float) -> np.ndarray:
 def sea_kinematics(
     waves: np.ndarray, current: float, x: float, z: float, t: float, mean_level: float
 ) -> tuple[float, float, float, float]:
+    """:func:`sea_point` with the slope as an angle: ``(zeta, v_x, v_z, theta_w)``."""
+    zeta, vx, vz, slope = sea_point(waves, current, x, z, t, mean_level)
+    return zeta, vx, vz, math.atan(slope)
+
+
+@njit(cache=True)
+def sea_point(
+    waves: np.ndarray, current: float, x: float, z: float, t: float, mean_level: float
+) -> tuple[float, float, float, float]:
     """Surface and water velocity at a point.
 
     Args:
@@ -115,10 +125,10 @@ def sea_kinematics(
         mean_level: H, absolute height of the mean water level (m).
 
     Returns:
-        ``(zeta, v_x, v_z, theta_w)``: absolute surface elevation at x (m,
+        ``(zeta, v_x, v_z, slope)``: absolute surface elevation at x (m,
         eq_water_surface_elevation), water velocity with current and Stokes drift (m/s,
         eq_wave_vel + eq_current) where the decay uses z - H as the model does (spec 2.2), and
-        the unsaturated slope angle atan(sum A k cos phi) (rad, eq_buoy_tilt_angle).
+        sum A k cos phi, the tangent of the buoy pitch of eq_buoy_tilt_angle (-).
     """
     zeta = mean_level
     vx = current
@@ -137,7 +147,7 @@ def sea_kinematics(
         vx += waves[n, WAVE_STOKES] + d * om * a * s * decay
         vz += d * om * a * c * decay
         slope += a * k * c
-    return zeta, vx, vz, math.atan(slope)
+    return zeta, vx, vz, slope
 
 
 @njit(cache=True)

@@ -96,7 +96,9 @@ N_ACC = 14
 W_CUR = W_ACC + N_ACC  # lumped current (m/s)
 W_ZREF = W_CUR + 1  # UAV height reference above the mean level (m)
 W_SPOFF = W_ZREF + 1  # setpoint offset (m/s)
-W_SP = W_SPOFF + 1  # setpoint (time, jump) pairs follow
+W_REF = W_SPOFF + 1  # residual mode: the reference policy's thrust (N) and pitch (rad) commands
+W_CMD = W_REF + 2  # the commands applied in the last step (N; rad or N m)
+W_SP = W_CMD + 2  # setpoint (time, jump) pairs follow
 
 
 def workspace_width(n_segments: int) -> int:
@@ -106,11 +108,13 @@ def workspace_width(n_segments: int) -> int:
 
 # --- config vector -------------------------------------------------------------------------
 (
-    E_NSUB, E_TORQUE_MODE, E_TAU, E_NSEG, E_NPREV, E_CLIP, E_T_FLOOR, E_TERM_SLACK, E_HANG_IMM,
+    E_NSUB, E_MODE, E_TAU, E_NSEG, E_NPREV, E_CLIP, E_T_FLOOR, E_TERM_SLACK, E_HANG_IMM,
     E_TERM_HANG, E_IMM_FLOOR, E_TERM_FLY, E_CLEAR_FLOOR, E_TERM_UAV, E_RW_V, E_RS_V, E_RW_Z,
     E_RS_Z, E_RW_E, E_RW_DA, E_RW_M, E_R_TBAND, E_R_IBAND, E_R_PENALTY, E_DURATION,
-) = range(25)
-E_P0 = 25  # plant parameter vector
+    E_U1_LO, E_U1_HI, E_PITCH_RANGE, E_TORQUE_RANGE, E_RES_THRUST, E_RES_PITCH,
+) = range(31)
+E_P0 = 31  # plant parameter vector
+MODE_THRUST_PITCH, MODE_THRUST_TORQUE, MODE_RESIDUAL = range(3)
 E_G0 = E_P0 + N_PLANT_PARAMS  # pitch-loop gains
 E_PV0 = E_G0 + N_PITCH_GAINS  # preview horizons, then the observation scales
 
@@ -123,8 +127,10 @@ E_PV0 = E_G0 + N_PITCH_GAINS  # preview horizons, then the observation scales
     O_MEAN_EV, O_MEAN_EZ, O_IMPULSE, O_MIN_T, O_MIN_IMM, O_N_SLACK, O_N_HANG, O_N_FLY, O_N_UAV,
 ) = range(35)
 N_OUT = 35
-#: ``info`` keys of the entries from O_T on, in order
+#: ``info`` keys of the entries from O_COST on, in order
 INFO_KEYS = (
+    "cost", "cost_slack_cable", "cost_buoy_hanging", "cost_fly_over", "cost_uav_water_contact",
+    "reward_velocity", "reward_altitude", "reward_effort", "reward_action_rate", "reward_margin",
     "t", "V", "V_bar", "e_V", "z_u", "e_z", "tension", "immersion", "alpha", "theta_u", "u1",
     "u2", "mean_abs_eV_cm_s", "mean_abs_ez_cm", "thrust_impulse_Ns", "min_tension",
     "min_immersion", "n_slack_cable", "n_buoy_hanging", "n_fly_over", "n_uav_water_contact",
@@ -267,8 +273,30 @@ def reset_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, obs: np.ndarr
 
 
 @njit(cache=True)
-def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, cmd: np.ndarray,
+def _commands(row: np.ndarray, cfg: np.ndarray, action: np.ndarray) -> None:
+    """Clip the action to [-1, 1] in place and map it to the physical commands in ``row``."""
+    a0 = min(max(action[0], -1.0), 1.0)
+    a1 = min(max(action[1], -1.0), 1.0)
+    action[0] = a0
+    action[1] = a1
+    lo = cfg[E_U1_LO]
+    hi = cfg[E_U1_HI]
+    mode = cfg[E_MODE]
+    if mode == MODE_RESIDUAL:
+        lim = cfg[E_PITCH_RANGE]
+        row[W_CMD] = min(max(row[W_REF] + cfg[E_RES_THRUST] * a0, lo), hi)
+        row[W_CMD + 1] = min(max(row[W_REF + 1] + cfg[E_RES_PITCH] * a1, -lim), lim)
+    else:
+        row[W_CMD] = lo + (a0 + 1.0) * 0.5 * (hi - lo)
+        rng = cfg[E_TORQUE_RANGE] if mode == MODE_THRUST_TORQUE else cfg[E_PITCH_RANGE]
+        row[W_CMD + 1] = a1 * rng
+
+
+@njit(cache=True)
+def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray,
               action: np.ndarray, obs: np.ndarray, out: np.ndarray) -> None:
+    _commands(row, cfg, action)
+    cmd = row[W_CMD:W_CMD + 2]
     p = cfg[E_P0:E_P0 + N_PLANT_PARAMS]
     g = cfg[E_G0:E_G0 + N_PITCH_GAINS]
     s = row[W_S:W_S + N_STATE]
@@ -277,7 +305,7 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, cmd: np.ndarr
     acc = row[W_ACC:W_ACC + N_ACC]
     cur = row[W_CUR]
     dt = p[P_DT]
-    torque_mode = cfg[E_TORQUE_MODE] > 0.5
+    torque_mode = cfg[E_MODE] == MODE_THRUST_TORQUE
     t_floor = cfg[E_T_FLOOR]
     worst_taut = np.inf
     worst_hang = np.inf
@@ -374,18 +402,37 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, cmd: np.ndarr
 
 
 @njit(cache=True)
-def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, cmds: np.ndarray,
-              actions: np.ndarray, obs: np.ndarray, out: np.ndarray) -> None:
-    """One control step of every row: physical commands ``cmds`` (B, 2) = (thrust command in N,
-    pitch command in rad or torque command in N m), normalised ``actions`` (B, 2) for the
-    action-rate term and the observation."""
+def first_invalid_action(actions: np.ndarray) -> int:
+    """Index of the first row of ``actions`` with a NaN or inf, or -1."""
+    for b in range(actions.shape[0]):
+        for v in actions[b]:
+            if not math.isfinite(v):
+                return b
+    return -1
+
+
+@njit(cache=True)
+def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
+              obs: np.ndarray, out: np.ndarray) -> int:
+    """One control step of every row under normalised ``actions`` (B, 2), clipped in place.
+
+    Returns -1, or, without stepping anything, the first row whose action is not finite.
+    """
+    bad = first_invalid_action(actions)
+    if bad >= 0:
+        return bad
     for b in range(ws.shape[0]):
-        _step_row(ws[b], cfg, waves[b], cmds[b], actions[b], obs[b], out[b])
+        _step_row(ws[b], cfg, waves[b], actions[b], obs[b], out[b])
+    return -1
 
 
 @njit(cache=True, parallel=True)
-def step_rows_parallel(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, cmds: np.ndarray,
-                       actions: np.ndarray, obs: np.ndarray, out: np.ndarray) -> None:
+def step_rows_parallel(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
+                       obs: np.ndarray, out: np.ndarray) -> int:
     """:func:`step_rows` with the rows spread over threads."""
+    bad = first_invalid_action(actions)
+    if bad >= 0:
+        return bad
     for b in prange(ws.shape[0]):
-        _step_row(ws[b], cfg, waves[b], cmds[b], actions[b], obs[b], out[b])
+        _step_row(ws[b], cfg, waves[b], actions[b], obs[b], out[b])
+    return -1

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import dataclasses
+import copy
 import math
 from importlib.metadata import entry_points
 from typing import Any, ClassVar
@@ -15,10 +15,10 @@ from uavbuoy_gym.attitude import PitchLoopGains
 from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import EnvConfig, make_config, resolve_scenario
 from uavbuoy_gym.envs.observation import observation_entries
-from uavbuoy_gym.layout import N_STATE, S_AL, S_TH, S_XB, S_ZB, pack_plant
+from uavbuoy_gym.layout import N_STATE, S_AL, S_TH, S_XB, S_ZB, Y_TIME, pack_plant
+from uavbuoy_gym.measurements import M_TENSION, M_THB, M_U1, M_V, M_VBAR
 from uavbuoy_gym.plant import initial_state
 from uavbuoy_gym.scenario import ConfigError, Scenario
-from uavbuoy_gym.sea import Sea
 from uavbuoy_gym.setpoint import SpeedProfile, pack_setpoint
 
 __all__ = ["UAVBuoyEnv"]
@@ -160,7 +160,6 @@ class UAVBuoyEnv(gym.Env):
         self._waves = np.zeros((1, len(self.scenario.sea.components), 6))
         self._obs = np.zeros((1, n_obs))
         self._out = np.zeros((1, core.N_OUT))
-        self._cmd = np.zeros((1, 2))
         self._act = np.zeros((1, 2))
         self._mask = np.ones(1, dtype=np.bool_)
         self._ref_action = np.zeros(2)
@@ -177,7 +176,14 @@ class UAVBuoyEnv(gym.Env):
         r = cfg.reward
         head = np.zeros(core.E_P0)
         head[core.E_NSUB] = self.n_substeps
-        head[core.E_TORQUE_MODE] = cfg.action_mode == "thrust_torque"
+        head[core.E_MODE] = {"thrust_pitch": core.MODE_THRUST_PITCH,
+                             "thrust_torque": core.MODE_THRUST_TORQUE,
+                             "residual": core.MODE_RESIDUAL}[cfg.action_mode]
+        head[core.E_U1_LO], head[core.E_U1_HI] = cfg.thrust_range
+        head[core.E_PITCH_RANGE] = cfg.pitch_range
+        head[core.E_TORQUE_RANGE] = cfg.torque_range
+        head[core.E_RES_THRUST] = cfg.residual_thrust_range
+        head[core.E_RES_PITCH] = cfg.residual_pitch_range
         head[core.E_TAU] = self.scenario.setpoint.filter_time_constant
         head[core.E_NPREV] = len(cfg.preview_horizons)
         head[core.E_CLIP] = cfg.observation_clip
@@ -249,9 +255,12 @@ class UAVBuoyEnv(gym.Env):
         if len(profile.times) > self._n_seg:
             raise ValueError(f"reset options: setpoint has {len(profile.times)} segments, at "
                              f"most {self._n_seg} fit this env")
-        new_sea = Sea(sea.components, sea.current_tidal, sea.current_wind).with_phases(phases) \
-            if n else sea
-        return dataclasses.replace(self.scenario, sea=new_sea, setpoint=profile)
+        # a shallow copy with two fields swapped: both were validated on their own, and
+        # re-validating the whole scenario at every reset would cost more than the episode start
+        episode = copy.copy(self.scenario)
+        object.__setattr__(episode, "sea", sea.with_phases(phases) if n else sea)
+        object.__setattr__(episode, "setpoint", profile)
+        return episode
 
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -293,40 +302,24 @@ class UAVBuoyEnv(gym.Env):
         """Reference command for the next step, shown to the agent in the observation."""
         u1c, theta_c = self._reference.command(self._obs[0])
         lo, hi = self.config.thrust_range
-        self._ref_cmd = (u1c, theta_c)
+        self._ws[0, core.W_REF] = u1c
+        self._ws[0, core.W_REF + 1] = theta_c
         a0 = (u1c - lo) / (hi - lo) * 2.0 - 1.0
         a1 = theta_c / self.config.pitch_range
         self._obs[0, self.observation_index["ref_action_0"]] = a0
         self._obs[0, self.observation_index["ref_action_1"]] = a1
         self._last_obs = self._obs[0].copy()
 
-    def _command(self, a: np.ndarray) -> tuple[float, float]:
-        cfg = self.config
-        lo, hi = cfg.thrust_range
-        if cfg.action_mode == "residual":
-            u1c = min(max(self._ref_cmd[0] + cfg.residual_thrust_range * a[0], lo), hi)
-            lim = cfg.pitch_range
-            theta_c = min(max(self._ref_cmd[1] + cfg.residual_pitch_range * a[1], -lim), lim)
-            return u1c, theta_c
-        u1c = lo + (a[0] + 1.0) * 0.5 * (hi - lo)
-        if cfg.action_mode == "thrust_torque":
-            return u1c, a[1] * cfg.torque_range
-        return u1c, a[1] * cfg.pitch_range
-
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (and after an episode ended)")
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape not in ((2,), (1, 2)):
-            raise ValueError(f"action must have shape (2,), got {a.shape}")
-        a = a.reshape(2)
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action contains NaN or inf: {a.tolist()}")
-        a = np.clip(a, -1.0, 1.0)
-        self._cmd[0] = self._command(a)
-        self._act[0] = a
-        core.step_rows(self._ws, self._cfg_vec, self._waves, self._cmd, self._act, self._obs,
-                       self._out)
+        try:
+            self._act[0] = action
+        except (ValueError, TypeError):
+            raise ValueError(f"action must be 2 numbers, got {action!r}") from None
+        if core.step_rows(self._ws, self._cfg_vec, self._waves, self._act, self._obs,
+                          self._out) >= 0:
+            raise ValueError(f"action contains NaN or inf: {np.asarray(action).tolist()}")
         out = self._out[0]
         terminated = bool(out[core.O_TERMINATED])
         truncated = bool(out[core.O_TRUNCATED])
@@ -344,20 +337,10 @@ class UAVBuoyEnv(gym.Env):
         return self._last_obs.copy(), float(out[core.O_REWARD]), terminated, truncated, info
 
     def _info(self, terminated: bool, truncated: bool) -> dict[str, Any]:
-        out = self._out[0]
-        info = dict(zip(core.INFO_KEYS, out[core.O_T:].tolist(), strict=True))
-        reason = int(out[core.O_REASON])
-        info["termination_reason"] = core.REASONS[reason] if terminated else None
-        info["cost"] = float(out[core.O_COST])
-        info["cost_slack_cable"] = float(out[core.O_COST_SLACK])
-        info["cost_buoy_hanging"] = float(out[core.O_COST_HANG])
-        info["cost_fly_over"] = float(out[core.O_COST_FLY])
-        info["cost_uav_water_contact"] = float(out[core.O_COST_UAV])
-        info["reward_terms"] = {
-            "velocity": float(out[core.O_R_V]), "altitude": float(out[core.O_R_Z]),
-            "effort": float(out[core.O_R_E]), "action_rate": float(out[core.O_R_DA]),
-            "margin": float(out[core.O_R_M]),
-        }
+        values = self._out[0].tolist()
+        info = dict(zip(core.INFO_KEYS, values[core.O_COST:], strict=True))
+        info["termination_reason"] = core.REASONS[int(values[core.O_REASON])] if terminated \
+            else None
         if terminated or truncated:
             violations = sum(info[k] for k in ("n_slack_cable", "n_buoy_hanging", "n_fly_over",
                                                "n_uav_water_contact"))
@@ -375,11 +358,9 @@ class UAVBuoyEnv(gym.Env):
         row = self._ws[0]
         s = row[core.W_S:core.W_S + N_STATE]
         m = row[core.W_M:]
-        from uavbuoy_gym.measurements import M_TENSION, M_THB, M_U1, M_V, M_VBAR
-
         plant = self.scenario.plant
         return RenderState(
-            t=float(row[core.W_Y + 19]), x_b=float(s[S_XB]), z_b=float(s[S_ZB]),
+            t=float(row[core.W_Y + Y_TIME]), x_b=float(s[S_XB]), z_b=float(s[S_ZB]),
             alpha=float(s[S_AL]), theta_u=float(s[S_TH]), thrust=float(m[M_U1]),
             tension=float(m[M_TENSION]), cable_length=plant.cable.length,
             buoy_length=plant.buoy.length, buoy_height=plant.buoy.height,
