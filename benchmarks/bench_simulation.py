@@ -150,7 +150,7 @@ def machine_description() -> dict[str, str]:
         "numpy": numpy.__version__,
         "scipy": scipy.__version__,
         "numba": numba.__version__,
-        "numba cache": os.environ.get("NUMBA_CACHE_DIR", "(default: __pycache__ beside the code)"),
+        "numba cache": numba.config.CACHE_DIR or "(__pycache__ beside the code)",
     }
 
 
@@ -227,7 +227,7 @@ def bench_one(
 
     dt = sc.plant.options.dt
     law, init, gains = (
-        (fsvc_law, fsvc_initial_state, FSVCGains()) if controller == "fsvc"
+        (fsvc_law, fsvc_initial_state, FSVCGains.authors()) if controller == "fsvc"
         else (pid_law, pid_initial_state, PIDGains())
     )
     packed = gains.pack(sc.plant, dt)

@@ -70,7 +70,7 @@ SWITCH_NOTES: dict[str, tuple[str, str]] = {
     "buoy_pitch_limit": (
         "spec 2.3, 11.12; eq_buoy_tilt_angle",
         "The model saturates theta_b = atan(sum A k cos phi) at +-0.15 rad; the paper has no "
-        "clip. In C2 |theta_w| peaks at 0.152 rad (the bound atan(A_1 k_1 + A_2 k_2)), so the "
+        "clip. In C2 abs(theta_w) peaks at 0.152 rad (the bound atan(A_1 k_1 + A_2 k_2)), so the "
         "clip acts in under 1 % of the samples; in C1 theta_b = 0.",
     ),
     "buoy_pitch_zero_at_start": (
@@ -209,6 +209,7 @@ def format_markdown(rows: list[DiffRow], absolute: bool = False) -> str:
     )
     for row in rows[1:-1]:
         where, why = SWITCH_NOTES.get(row.label, ("(not described)", "(not described)"))
+        where, why = where.replace("|", "\\|"), why.replace("|", "\\|")  # keep the cells intact
         lines.append(
             f"| `{row.label}` | `{row.icra_value}` | `{row.default_value}` | {where} | {why} | "
             + " | ".join(_delta_cells(row, base)) + " |"

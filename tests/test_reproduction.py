@@ -224,8 +224,13 @@ _CACHE_PROBE = textwrap.dedent(
 )
 
 
+class RunnerCacheCrashError(AssertionError):
+    """The closed-loop runner died in numba's cache with ReferenceError."""
+
+
 @pytest.mark.slow
 @pytest.mark.xfail(
+    raises=RunnerCacheCrashError,
     reason="uavbuoy_gym.simulation._run is @njit(cache=True) and takes the control law (a "
     "dispatcher) as an argument: its cache index keys hold weak references to dispatchers "
     "rebuilt from earlier processes, and re-saving the index raises ReferenceError once they "
@@ -245,5 +250,7 @@ def test_runner_survives_a_populated_numba_cache(tmp_path):
     env["NUMBA_FUNCTION_CACHE_SIZE"] = "1"
     second = subprocess.run([sys.executable, "-c", _CACHE_PROBE, str(c1), "gc"], env=env,
                             capture_output=True, text=True, timeout=300)
+    if "ReferenceError: underlying object has vanished" in second.stderr:
+        raise RunnerCacheCrashError(second.stderr[-1500:])
     assert second.returncode == 0, second.stderr[-2000:]
     assert second.stdout.strip() == "ok"

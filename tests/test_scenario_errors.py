@@ -46,12 +46,6 @@ def _bad_file(tmp_path, kind):
     return path
 
 
-_BUG_NESTED_UNKNOWN = pytest.mark.xfail(
-    reason="unknown keys inside sea/setpoint/initial come out as pydantic's 'Unexpected keyword "
-    "argument' without the list of allowed keys (only plant.* and top-level keys get "
-    "'unknown key; allowed: ...')",
-    strict=True,
-)
 _BUG_PLANT_VALIDATOR_KEY = pytest.mark.xfail(
     reason="PlantParams' model validator is reported as 'plant: buoy.mass (...) must be below "
     "...': the dotted key plant.buoy.mass never appears",
@@ -63,10 +57,16 @@ NO_BUG = ()
 CASES = [
     ("unknown_top_level_key", {"durration": 5.0}, "durration", "allowed: name, description",
      NO_BUG),
-    ("unknown_sea_key", {"sea": {"componets": []}}, "sea.componets", "allowed",
-     _BUG_NESTED_UNKNOWN),
-    ("unknown_initial_key", {"initial": {"alpah": 0.5}}, "initial.alpah", "allowed",
-     _BUG_NESTED_UNKNOWN),
+    ("unknown_sea_key", {"sea": {"componets": []}}, "sea.componets",
+     "unknown key; allowed: components, current_tidal, current_wind", NO_BUG),
+    ("unknown_initial_key", {"initial": {"alpah": 0.5}}, "initial.alpah",
+     "unknown key; allowed: x_b, buoy_height_above_surface, alpha", NO_BUG),
+    ("unknown_component_key", {"sea": {"components": [{"amplitude": 0.1, "period": 5,
+                                                       "phse": 0.0}]}},
+     "sea.components.0.phse", "unknown key; allowed: amplitude, period, direction, phase",
+     NO_BUG),
+    ("unknown_setpoint_key", {"setpoint": {"speed": [5.0, 3.0]}}, "setpoint.speed",
+     "unknown key; allowed: times, speeds, filter_time_constant", NO_BUG),
     ("unknown_plant_key", {"plant": {"buoy": {"mas": 3}}}, "plant.buoy.mas",
      "allowed: added_mass_heave", NO_BUG),
     ("unknown_option", {"plant": {"options": {"integrater": "rk4"}}}, "plant.options.integrater",

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -197,16 +198,51 @@ def _merge(base: dict[str, Any], over: dict[str, Any], path: str) -> dict[str, A
     return out
 
 
-def format_validation_error(err: ValidationError, prefix: str = "") -> str:
-    """One line per problem: the dotted key, what is wrong and the offending value."""
+def _dataclass_in(tp: Any) -> type | None:
+    """The dataclass inside a type hint (through Optional, tuple[...], Annotated)."""
+    if dataclasses.is_dataclass(tp):
+        return tp
+    for arg in typing.get_args(tp):
+        found = _dataclass_in(arg)
+        if found is not None:
+            return found
+    return None
+
+
+def _allowed_keys(root: type | None, loc: tuple[Any, ...]) -> list[str]:
+    """Field names of the dataclass that holds the key at ``loc`` under ``root``."""
+    cls = root
+    for part in loc[:-1]:
+        if cls is None:
+            return []
+        if isinstance(part, int):
+            continue
+        hints = typing.get_type_hints(cls, include_extras=True)
+        cls = _dataclass_in(hints.get(part))
+    return [f.name for f in dataclasses.fields(cls)] if cls is not None else []
+
+
+_UNKNOWN_KEY_ERRORS = ("extra_forbidden", "unexpected_keyword_argument")
+
+
+def format_validation_error(
+    err: ValidationError, prefix: str = "", root: type | None = None
+) -> str:
+    """One line per problem: the dotted key, what is wrong, the offending value, and for an
+    unknown key the keys allowed there (``root`` is the validated dataclass)."""
     lines = []
     for e in err.errors(include_url=False):
-        loc = ".".join(str(x) for x in e["loc"] if not str(x).startswith("function-"))
+        parts = tuple(x for x in e["loc"] if not str(x).startswith("function-"))
+        loc = ".".join(str(x) for x in parts)
         key = ".".join(x for x in (prefix, loc) if x) or "(top level)"
         msg = e["msg"].removeprefix("Value error, ")
-        if e["type"] == "extra_forbidden":
-            msg = "unknown key"
-        shown = "" if e["type"] in ("extra_forbidden", "value_error") else f" (got {e['input']!r})"
+        shown = f" (got {e['input']!r})"
+        if e["type"] in _UNKNOWN_KEY_ERRORS:
+            allowed = _allowed_keys(root, parts)
+            msg = "unknown key" + (f"; allowed: {', '.join(allowed)}" if allowed else "")
+            shown = ""
+        elif e["type"] == "value_error":
+            shown = ""
         lines.append(f"{key}: {msg}{shown}")
     return "; ".join(lines)
 
@@ -238,7 +274,7 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario") -> Scenar
     try:
         return TypeAdapter(Scenario).validate_python(data)
     except ValidationError as exc:
-        raise ConfigError(f"{source}: {format_validation_error(exc)}") from None
+        raise ConfigError(f"{source}: {format_validation_error(exc, root=Scenario)}") from None
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -144,7 +144,7 @@ def make_config(config: str | Path | None = None, **kwargs: Any) -> EnvConfig:
     try:
         return TypeAdapter(EnvConfig).validate_python(data)
     except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc)) from None
+        raise ConfigError(format_validation_error(exc, root=EnvConfig)) from None
 
 
 def resolve_scenario(cfg: EnvConfig) -> Scenario:

@@ -1,0 +1,311 @@
+"""The Gymnasium environment: API contracts, equivalence with the core runs, terminations."""
+
+from __future__ import annotations
+
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import uavbuoy_gym
+from agents.controllers import closed_loop
+from agents.controllers.fsvc import FSVCGains
+from agents.policies import FSVCPolicy, PIDPolicy
+from uavbuoy_gym.envs.config import make_config, resolve_scenario
+from uavbuoy_gym.layout import S_ZBD
+from uavbuoy_gym.scenario import ConfigError
+
+ENV_ID = uavbuoy_gym.ENV_ID
+NO_TERMINATION = {
+    "terminate_on_slack": False, "terminate_on_hanging": False,
+    "terminate_on_fly_over": False, "terminate_on_uav_water": False,
+}
+
+
+def _run(env, policy, seed=0, options=None, max_steps=None, action=(-0.45, 0.0)):
+    """Roll out ``policy`` (None: a fixed action); returns the infos and the last step."""
+    obs, info = env.reset(seed=seed, options=options)
+    if policy is not None:
+        policy.reset()
+    infos = [info]
+    rewards = []
+    for _ in range(max_steps or 10**9):
+        a = policy.predict(obs)[0] if policy is not None else np.array(action)
+        obs, r, term, trunc, info = env.step(a)
+        infos.append(info)
+        rewards.append(r)
+        if term or trunc:
+            break
+    return infos, np.array(rewards), term, trunc
+
+
+def test_registration_and_spec():
+    """The env is namespaced, versioned, with a string entry point and a 3000-step limit."""
+    spec = gym.spec(ENV_ID)
+    assert spec.namespace == "uavbuoy" and spec.version == 0
+    assert spec.entry_point == "uavbuoy_gym.envs.uavbuoy_env:UAVBuoyEnv"
+    assert spec.max_episode_steps == 3000
+    env = gym.make(ENV_ID)
+    assert env.unwrapped.max_steps == 3000 and env.unwrapped.n_substeps == 10
+    assert env.action_space.dtype == np.float32 and env.action_space.shape == (2,)
+    assert env.observation_space.dtype == np.float64 and env.observation_space.shape == (30,)
+    assert np.all(np.isfinite(env.observation_space.high))
+
+
+def test_gymnasium_check_env_no_warnings():
+    env = gym.make(ENV_ID)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=True)
+    assert [str(w.message) for w in caught] == []
+
+
+def test_sb3_check_env_no_warnings():
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sb3_checker.check_env(gym.make(ENV_ID), warn=True, skip_render_check=True)
+    assert [str(w.message) for w in caught] == []
+
+
+def test_passive_checker_clean_under_make():
+    """gymnasium.make wraps the env in the passive checker: a few steps raise no warning."""
+    env = gym.make(ENV_ID)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env.reset(seed=1)
+        for _ in range(5):
+            env.step(env.action_space.sample())
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_make_vec(mode):
+    venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode=mode)
+    obs, _ = venv.reset(seed=[3, 4])
+    assert obs.shape == (2, 30)
+    obs2, rew, term, trunc, info = venv.step(np.zeros((2, 2), dtype=np.float32))
+    assert rew.shape == (2,) and not term.any() and np.all(np.isfinite(obs2))
+    assert not np.array_equal(obs[0], obs[1])  # different seeds, different wave phases
+    venv.close()
+
+
+def test_same_seed_bit_identical_and_pickle():
+    """Two envs with one seed give bit-identical episodes; a pickled env continues identically."""
+    rng = np.random.default_rng(7)
+    actions = rng.uniform(-0.3, 0.3, (300, 2)).astype(np.float32)
+    actions[:, 0] = -0.45
+    runs = []
+    for _ in range(2):
+        env = gym.make(ENV_ID, setpoint="random")
+        obs, info = env.reset(seed=42)
+        traj = [obs]
+        for a in actions:
+            obs, r, term, trunc, info = env.step(a)
+            traj.append(np.append(obs, r))
+            if term or trunc:
+                obs, info = env.reset()
+                traj.append(obs)
+        runs.append(np.concatenate([np.ravel(x) for x in traj]))
+    assert np.array_equal(runs[0], runs[1])
+    env = gym.make(ENV_ID).unwrapped
+    env.reset(seed=5)
+    for a in actions[:20]:
+        env.step(a)
+    clone = pickle.loads(pickle.dumps(env))
+    for a in actions[20:40]:
+        o1 = env.step(a)[0]
+        o2 = clone.step(a)[0]
+        assert np.array_equal(o1, o2)
+
+
+def test_replay_from_info():
+    """The phases and setpoint in info replay an episode exactly through reset(options)."""
+    env = gym.make(ENV_ID, setpoint="random")
+    obs, info = env.reset(seed=11)
+    acts = [np.array([-0.4, 0.05 * np.sin(0.1 * k)]) for k in range(100)]
+    first = [env.step(a)[0] for a in acts]
+    options = {"phases": info["sea_phases"],
+               "setpoint": {"times": info["setpoint_times"], "speeds": info["setpoint_speeds"]}}
+    obs2, info2 = env.reset(seed=999, options=options)
+    assert np.array_equal(obs, obs2)
+    second = [env.step(a)[0] for a in acts]
+    assert np.array_equal(np.array(first), np.array(second))
+    speeds = info["setpoint_speeds"]
+    assert all(3.0 <= v <= 6.0 for v in speeds) and info["setpoint_times"][0] == 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["fsvc", "pid"])
+def test_env_reproduces_core_run(controller):
+    """icra2021 profile, control step = physics step: the env under the policy gives the core
+    closed-loop trajectory to 1e-9 (the tension, a double difference of a 300 m position,
+    to 1e-6 N)."""
+    env = gym.make(ENV_ID, scenario="icra2021_c1", profile="icra2021", control_frequency=500,
+                   random_phases=False, max_episode_steps=-1)
+    gains = FSVCGains.authors() if controller == "fsvc" else None
+    policy = (FSVCPolicy if controller == "fsvc" else PIDPolicy).for_env(env, gains=gains)
+    infos, _, term, trunc = _run(env, policy)
+    assert trunc and not term and len(infos) == 30001
+    sc = resolve_scenario(make_config(scenario="icra2021_c1", profile="icra2021"))
+    ref = closed_loop(sc, controller)
+    for key, col, offset in (("V", "xdot_b", 0.0), ("alpha", "alpha", 0.0),
+                             ("theta_u", "theta_u", 0.0), ("z_u", "z_u", 10.0)):
+        ours = np.array([i[key] for i in infos]) + offset
+        assert np.max(np.abs(ours - ref[col])) < 1e-9, key
+    tension = np.array([i["tension"] for i in infos])
+    assert np.max(np.abs(tension - ref["tension"])) < 1e-6
+    paper = {"fsvc": 1.253, "pid": 19.958}[controller]
+    assert infos[-1]["mean_abs_eV_cm_s"] == pytest.approx(paper, abs=1e-3)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["icra2021_c1", "icra2021_c2"])
+def test_fsvc_default_profile_50hz_runs_without_terminating(case):
+    """Default profile at 50 Hz: the FSVC completes the paper's cases (measured mean |e_V|
+    1.31 and 2.01 cm/s, min tension 4.45 and 4.62 N)."""
+    env = gym.make(ENV_ID, scenario=case, random_phases=False)
+    infos, _, term, trunc = _run(env, FSVCPolicy.for_env(env))
+    assert trunc and not term
+    last = infos[-1]
+    expected = {"icra2021_c1": (1.31, 4.45), "icra2021_c2": (2.01, 4.62)}[case]
+    assert last["mean_abs_eV_cm_s"] == pytest.approx(expected[0], abs=0.01)
+    assert last["min_tension"] == pytest.approx(expected[1], abs=0.01)
+    assert last["is_success"]
+
+
+def test_residual_with_zero_action_is_the_fsvc():
+    """Residual mode with a zero correction follows the FSVC's commands exactly."""
+    env_r = gym.make(ENV_ID, action_mode="residual", random_phases=False)
+    env_f = gym.make(ENV_ID, random_phases=False)
+    pol = FSVCPolicy.for_env(env_f)
+    obs_r, _ = env_r.reset(seed=0)
+    obs_f, _ = env_f.reset(seed=0)
+    pol.reset()
+    n = env_r.unwrapped.observation_index
+    assert env_r.observation_space.shape == (32,)
+    for _ in range(200):
+        a, _ = pol.predict(obs_f)
+        assert obs_r[n["ref_action_0"]] == pytest.approx(a[0], abs=1e-12)
+        assert obs_r[n["ref_action_1"]] == pytest.approx(a[1], abs=1e-12)
+        obs_r, *_ = env_r.step(np.zeros(2, dtype=np.float32))
+        obs_f, *_ = env_f.step(a)
+        assert np.array_equal(obs_r[:30], obs_f[:30]) or np.allclose(obs_r[:28], obs_f[:28],
+                                                                      atol=1e-12)
+
+
+def test_bad_actions():
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    for bad in ([np.nan, 0.0], [0.0, np.inf]):
+        with pytest.raises(ValueError, match="NaN or inf"):
+            env.step(np.array(bad))
+    with pytest.raises(ValueError, match="2 numbers"):
+        env.step(np.zeros(3))
+    # out of range is clipped: +5 acts as +1
+    e1, e2 = gym.make(ENV_ID), gym.make(ENV_ID)
+    e1.reset(seed=3)
+    e2.reset(seed=3)
+    o1 = e1.step(np.array([5.0, -7.0]))[0]
+    o2 = e2.step(np.array([1.0, -1.0]))[0]
+    assert np.array_equal(o1, o2)
+    idx = e1.unwrapped.observation_index
+    assert o1[idx["prev_action_0"]] == 1.0 and o1[idx["prev_action_1"]] == -1.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"contol_frequency": 50}, "contol_frequency: unknown option"),
+        ({"control_frequency": 33}, "control_frequency"),
+        ({"control_frequency": -1}, "control_frequency: Input should be greater than 0"),
+        ({"action_mode": "torque"}, "action_mode"),
+        ({"scenario": "nope"}, "unknown scenario 'nope'; allowed: icra2021_c1"),
+        ({"reward": {"velocty": 1}}, "reward.velocty: unknown key"),
+        ({"termination": {"tension_floor": "high"}}, "termination.tension_floor"),
+    ],
+)
+def test_bad_options_are_named(kwargs, message):
+    with pytest.raises(ConfigError, match=message.replace("(", r"\(")):
+        gym.make(ENV_ID, **kwargs)
+
+
+def test_config_file_and_override(tmp_path):
+    path = tmp_path / "env.yaml"
+    path.write_text("control_frequency: 100\nscenario: icra2021_c1\n")
+    env = gym.make(ENV_ID, config=str(path), episode_duration=10.0, max_episode_steps=1000)
+    u = env.unwrapped
+    assert u.n_substeps == 5 and u.max_steps == 1000 and u.scenario.name == "icra2021_c1"
+
+
+def test_termination_reasons():
+    """Zero thrust slackens the cable; full thrust straight up lifts the buoy (hanging);
+    a non-finite state ends the episode as numerical failure with a finite observation."""
+    env = gym.make(ENV_ID, random_phases=False)
+    env.reset(seed=0)
+    for _ in range(200):
+        _, r, term, trunc, info = env.step(np.array([-1.0, 0.0]))
+        if term:
+            break
+    assert term and info["termination_reason"] == "slack_cable" and info["cost_slack_cable"] == 1
+    assert r < -90 and info["is_success"] is False
+    env.reset(seed=0)
+    for _ in range(200):
+        _, r, term, trunc, info = env.step(np.array([1.0, -0.6]))
+        if term:
+            break
+    assert term and info["termination_reason"] in ("buoy_hanging", "fly_over")
+    u = gym.make(ENV_ID).unwrapped
+    obs0, _ = u.reset(seed=0)
+    u._ws[0, S_ZBD] = np.nan
+    obs, r, term, trunc, info = u.step(np.zeros(2))
+    assert term and info["termination_reason"] == "numerical_failure"
+    assert np.all(np.isfinite(obs)) and np.array_equal(obs, obs0)
+
+
+def test_violations_counted_when_not_terminating():
+    env = gym.make(ENV_ID, random_phases=False, termination=NO_TERMINATION, episode_duration=4,
+                   max_episode_steps=200)
+    infos, rewards, term, trunc = _run(env, None, max_steps=200, action=(-1.0, 0.0))
+    last = infos[-1]
+    assert trunc and not term
+    assert last["n_slack_cable"] >= 50  # no thrust: slack in 73 of 200 steps (measured)
+    assert sum(i["cost"] for i in infos[1:]) == sum(
+        last[k] for k in ("n_slack_cable", "n_buoy_hanging", "n_fly_over", "n_uav_water_contact"))
+
+
+def test_observation_table_and_scales():
+    env = gym.make(ENV_ID)
+    obs, info = env.reset(seed=0)
+    u = env.unwrapped
+    idx = u.observation_index
+    assert len(u.observation_table()) == len(obs)
+    assert obs[idx["tension"]] * 20.0 == pytest.approx(info["tension"], rel=1e-12)
+    assert obs[idx["e_V"]] == pytest.approx(info["V"] - info["V_bar"], abs=1e-12)
+    assert obs[idx["alpha"]] == pytest.approx(np.pi / 4)
+    assert obs[idx["immersion"]] == pytest.approx(0.25, abs=1e-12)
+
+
+def test_policy_predict_batch_equals_single_and_evaluate_policy():
+    evaluation = pytest.importorskip("stable_baselines3.common.evaluation")
+    env = gym.make(ENV_ID, random_phases=False, episode_duration=5.0, max_episode_steps=250)
+    pol = FSVCPolicy.for_env(env)
+    obs, _ = env.reset(seed=0)
+    batch = np.stack([obs, obs])
+    a_batch, state = pol.predict(batch, episode_start=np.array([True, True]))
+    a_single, _ = FSVCPolicy.for_env(env).predict(obs)
+    assert np.array_equal(a_batch[0], a_single) and np.array_equal(a_batch[1], a_single)
+    assert state.shape == (2, 8)
+    mean, std = evaluation.evaluate_policy(pol, env, n_eval_episodes=2, warn=False)
+    assert np.isfinite(mean) and std == pytest.approx(0.0, abs=1e-9)
+    assert mean > 0.9 * 250 * 1.0  # the FSVC tracks well: velocity reward near 1 per step
+
+
+def test_render_rgb_array():
+    env = gym.make(ENV_ID, render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (400, 600, 3) and frame.dtype == np.uint8
+    assert frame.std() > 10  # a drawn scene, not a blank image
