@@ -68,6 +68,19 @@ def _parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("reproduce", help="Table II and Figs. 3-6 of the paper")
     rep.add_argument("--out", default="out/reproduce", help="output folder (default: %(default)s)")
     rep.add_argument("--no-figures", action="store_true", help="skip the figures")
+
+    from agents.evaluation import add_evaluate_arguments
+
+    ev = sub.add_parser("evaluate", help="policies head to head over scenarios and seeds")
+    add_evaluate_arguments(ev)
+
+    try:  # TEMPORARY until agents/training.py lands
+        from agents.training import add_train_arguments
+
+        tr = sub.add_parser("train", help="train an SB3 agent from a configs/train YAML file")
+        add_train_arguments(tr)
+    except ImportError:
+        pass
     return parser
 
 
@@ -82,6 +95,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             from agents.reproduce import run
 
             run(args.out, figures=not args.no_figures)
+        elif args.command == "evaluate":
+            from agents.evaluation import evaluate_from_args
+
+            return evaluate_from_args(args)
+        elif args.command == "train":
+            from agents.training import train_from_args
+
+            return train_from_args(args)
     except ConfigError as exc:
         print(f"uavbuoy: error: {exc}", file=sys.stderr)
         return 2

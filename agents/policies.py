@@ -25,7 +25,7 @@ from uavbuoy_gym.params import PlantParams
 __all__ = ["FSVCPolicy", "PIDPolicy", "ReferencePolicy"]
 
 
-@njit(cache=True)
+@njit(cache=False)  # a dispatcher argument: see uavbuoy_gym.simulation._run
 def _batch_law(law, meas, gains, states, out):
     for b in range(meas.shape[0]):
         law(meas[b], gains, states[b], out[b])

@@ -43,7 +43,7 @@ METRICS = {"eV": "mean_abs_eV_cm_s", "ez": "mean_abs_ez_cm"}
 #: switch -> (spec section / paper equation, why the default value is the consistent one)
 SWITCH_NOTES: dict[str, tuple[str, str]] = {
     "integrator": (
-        "spec 1, 11.1; paper: Simulink ode4 claimed, all states are FE DiscreteIntegrators",
+        "spec 1, 11.1 (solver ode4 configured, every state a forward-Euler DiscreteIntegrator)",
         "The model has no continuous states, so ode4 never runs: every state is advanced by "
         "forward Euler at 2 ms, first-order in dt. RK4 at the same 2 ms integrates the same ODE "
         "to O(dt^4); the rotor lag is solved exactly in both.",

@@ -3,13 +3,6 @@
 Slow tests (marked ``@pytest.mark.slow``, more than a few seconds each) are skipped unless
 pytest is given ``--runslow``. Closed-loop runs are cached for the whole session, because
 several test modules read the same 60 s traces.
-
-Work-around: numba's on-disk cache of ``uavbuoy_gym.simulation._run`` (``cache=True`` on a
-kernel that takes the control law, a dispatcher, as an argument) intermittently crashes a
-closed-loop run with ``ReferenceError: underlying object has vanished`` when it re-saves its
-index (see ``test_reproduction.py::test_runner_survives_a_populated_numba_cache``, a strict
-xfail). The suite switches that one kernel's disk cache off so that its results do not depend
-on the garbage collector; every other kernel keeps its cache.
 """
 
 from __future__ import annotations
@@ -22,19 +15,6 @@ import pytest
 from agents.controllers import closed_loop
 from agents.metrics import trace_metrics
 from uavbuoy_gym.scenario import Scenario, load_scenario
-
-
-def _disable_runner_disk_cache() -> None:
-    from numba.core.caching import NullCache
-
-    from uavbuoy_gym import simulation
-
-    runner = getattr(simulation, "_run", None)
-    if runner is not None and hasattr(runner, "_cache"):
-        runner._cache = NullCache()
-
-
-_disable_runner_disk_cache()
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO_DIR = ROOT / "configs" / "scenarios"

@@ -229,19 +229,11 @@ class RunnerCacheCrashError(AssertionError):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    raises=RunnerCacheCrashError,
-    reason="uavbuoy_gym.simulation._run is @njit(cache=True) and takes the control law (a "
-    "dispatcher) as an argument: its cache index keys hold weak references to dispatchers "
-    "rebuilt from earlier processes, and re-saving the index raises ReferenceError once they "
-    "are collected",
-    strict=True,
-)
 def test_runner_survives_a_populated_numba_cache(tmp_path):
     """A closed-loop run in a process that finds another process's entries in the numba cache
-    must not crash. It does, intermittently with the default settings (seen in about 1 run in
-    3 of a plain script, and in this suite before the conftest work-around), and always with
-    NUMBA_FUNCTION_CACHE_SIZE=1 plus a collection while the index is saved."""
+    must not crash (it did, intermittently, while the runner's disk cache was on: its index
+    kept weak references to the law dispatchers; with NUMBA_FUNCTION_CACHE_SIZE=1 plus a
+    collection while the index is saved it crashed every time)."""
     c1 = Path(__file__).resolve().parents[1] / "configs" / "scenarios" / "icra2021_c1.yaml"
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
     first = subprocess.run([sys.executable, "-c", _CACHE_PROBE, str(c1), "plain"], env=env,

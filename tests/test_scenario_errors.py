@@ -46,11 +46,6 @@ def _bad_file(tmp_path, kind):
     return path
 
 
-_BUG_PLANT_VALIDATOR_KEY = pytest.mark.xfail(
-    reason="PlantParams' model validator is reported as 'plant: buoy.mass (...) must be below "
-    "...': the dotted key plant.buoy.mass never appears",
-    strict=True,
-)
 
 NO_BUG = ()
 # (id, override of C1, dotted key the message must name, hint it must give, xfail marks)
@@ -75,7 +70,7 @@ CASES = [
     ("components_type", {"sea": {"components": 5}}, "sea.components", "valid tuple", NO_BUG),
     ("plant_not_mapping", {"plant": "heavy"}, "plant", "expected a mapping", NO_BUG),
     ("buoy_sinks", {"plant": {"buoy": {"mass": 60}}}, "plant.buoy.mass", "must be below",
-     _BUG_PLANT_VALIDATOR_KEY),
+     NO_BUG),
     ("negative_amplitude", {"sea": {"components": [{"amplitude": -0.1, "period": 5.0}]}},
      "sea.components.0.amplitude", "greater than or equal to 0", NO_BUG),
     ("negative_period", {"sea": {"components": [{"amplitude": 0.1, "period": -5.0}]}},
@@ -104,14 +99,10 @@ CASES = [
     ("unknown_profile", {"profile": "icra2022"}, "profile", "allowed: default, icra2021",
      NO_BUG),
 ]
-_BUG_MULTILINE_YAML = pytest.mark.xfail(
-    reason="the YAML parser's multi-line message is printed as is: the error spans 8 lines",
-    strict=True,
-)
 # (id, hint, xfail marks); the files are made by _bad_file
 FILE_CASES = [
     ("missing", "cannot read scenario file", NO_BUG),
-    ("invalid_yaml", "not valid YAML", _BUG_MULTILINE_YAML),
+    ("invalid_yaml", "not valid YAML", NO_BUG),
     ("not_a_mapping", "expected a mapping at the top level", NO_BUG),
     ("empty", "expected a mapping at the top level", NO_BUG),
 ]

@@ -162,7 +162,7 @@ class PlantParams:
         displaced = self.water.density * self.buoy.volume
         if self.buoy.mass >= displaced:
             raise ValueError(
-                f"buoy.mass ({self.buoy.mass} kg) must be below its displaced water mass "
+                f"buoy.mass: {self.buoy.mass} kg must be below the displaced water mass "
                 f"rho_w V_b = {displaced:g} kg, or the buoy sinks"
             )
         return self

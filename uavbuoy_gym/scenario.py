@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import typing
 from pathlib import Path
 from typing import Annotated, Any
@@ -77,7 +78,7 @@ class Scenario:
         for i, v in enumerate(self.setpoint.speeds):
             if v > vmax:
                 raise ValueError(
-                    f"setpoint.speeds[{i}] = {v} m/s is beyond what the thrust limit can tow "
+                    f"setpoint.speeds.{i}: {v} m/s is beyond what the thrust limit can tow "
                     f"(allowed: 0 to {vmax:.2f} m/s for thrust_max = "
                     f"{self.plant.actuators.thrust_max} N)"
                 )
@@ -243,6 +244,11 @@ def format_validation_error(
             shown = ""
         elif e["type"] == "value_error":
             shown = ""
+            # a validator that names a nested key ("buoy.mass: ...") extends the location
+            named = re.match(r"([A-Za-z_][\w.]*): (.*)", msg)
+            if named:
+                sub_key, msg = named.groups()
+                key = sub_key if key == "(top level)" else f"{key}.{sub_key}"
         lines.append(f"{key}: {msg}{shown}")
     return "; ".join(lines)
 
@@ -287,5 +293,5 @@ def load_scenario(path: str | Path) -> Scenario:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
+        raise ConfigError(f"{path}: not valid YAML ({' '.join(str(exc).split())})") from None
     return scenario_from_dict(data, str(path))

@@ -59,7 +59,9 @@ LOG_VBAR = LOG_U2C + 1
 N_LOG = LOG_VBAR + 1
 
 
-@njit(cache=True)
+# not cached: numba's cache index keeps weak references to dispatcher arguments (the law) and
+# fails to save once they are collected
+@njit(cache=False)
 def _run(law, gains, cstate, s, p, waves, current, sp, sp_offset, sp_tau, zu_ref,
          pitch_gains, n_steps, log):
     y = np.zeros(N_OUTPUTS)

@@ -132,7 +132,8 @@ def make_config(config: str | Path | None = None, **kwargs: Any) -> EnvConfig:
         except OSError as exc:
             raise ConfigError(f"config: cannot read {path} ({exc.strerror})") from None
         except yaml.YAMLError as exc:
-            raise ConfigError(f"config: {path} is not valid YAML ({exc})") from None
+            raise ConfigError(f"config: {path} is not valid YAML "
+                              f"({' '.join(str(exc).split())})") from None
         if not isinstance(loaded, dict):
             raise ConfigError(f"config: {path} must hold a mapping of env options")
         data.update(loaded)
