@@ -77,6 +77,41 @@ def format_table(rows: list[ReproductionRow], profile: str) -> str:
     return "\n".join(lines)
 
 
+def env_rows(policies: tuple[str, ...] = CONTROLLERS) -> list[dict[str, object]]:
+    """The paper's cases through the env: ``default`` profile, 50 Hz control, the cases' own
+    wave phases, terminations off so that violations are counted, one episode each."""
+    from agents.evaluation import EvalSpec, evaluate
+
+    spec = EvalSpec(policies=list(policies), scenarios=[str(CONFIG_DIR / f) for f in
+                                                        CASES.values()],
+                    seeds=[0], fixed_phases=True, terminate=False)
+    rows, _ = evaluate(spec)
+    return rows
+
+
+def format_env_table(rows: list[dict[str, object]]) -> str:
+    """Table II at 50 Hz through the env (ours [paper])."""
+    names = {Path(f).stem: case for case, f in CASES.items()}
+    lines = [
+        "Table II through the env, `default` profile, 50 Hz control, terminations off "
+        "(ours [paper])\n",
+        "| case | policy | V err (cm/s) | z_u err (cm) | energy (kJ) | min T (N) "
+        "| steps with a violation |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in sorted(rows, key=lambda r: (str(r["scenario"]), str(r["policy"]) != "pid")):
+        case = names[str(r["scenario"])]
+        paper = TABLE_II.get((case, str(r["policy"])), {})
+        cells = [
+            f"{r[col]:.2f}" + (f" [{paper[key]}]" if key in paper else "")
+            for col, key in (("mean_abs_eV_cm_s", "V"), ("mean_abs_ez_cm", "z_u"),
+                             ("energy_kJ", "energy"))
+        ]
+        lines.append(f"| {case} | {r['policy']} | " + " | ".join(cells) +
+                     f" | {r['min_tension_N']:.2f} | {r['n_violations']} |")
+    return "\n".join(lines)
+
+
 def energy_note() -> str:
     """Which power model gives the energy column, and how it relates to the paper's."""
     return (
@@ -121,8 +156,14 @@ def run(out_dir: str | Path = "out/reproduce", figures: bool = True) -> list[Rep
     for prof in PROFILES:
         print(format_table(rows, prof))
         print()
+    erows = env_rows()
+    print(format_env_table(erows))
+    print()
     print(energy_note())
     write_table_csv(rows, out / "table2.csv")
+    from agents.evaluation import EPISODE_COLUMNS, _csv_text, _write_atomic
+
+    _write_atomic(out / "table2_env_50hz.csv", _csv_text(erows, EPISODE_COLUMNS))
     if figures:
         from agents.figures import paper_figures
 

@@ -1,0 +1,42 @@
+# TD3 on the direct thrust/pitch action, case C2 of the paper.
+# STARTING POINT, NOT TUNED: SB3's TD3 defaults (policy delay 2, target smoothing 0.2/0.5) with
+# Gaussian exploration noise 0.1 as in the zoo's continuous-control entries, a 64x64 net, a
+# longer random warm-up (learning_starts) and a 3e5 replay buffer. The lead tunes these later.
+#
+# rl-baselines3-zoo hyperparameter format (see configs/train/ppo_direct.yaml):
+#   python -m rl_zoo3.train --algo td3 --env uavbuoy/UAVBuoy-v0 --gym-packages uavbuoy_gym \
+#       -conf configs/train/td3_direct.yaml
+algo: td3
+seed: 0
+vec_env: dummy
+torch_threads: 1
+checkpoint_freq: 50000           # env steps; the latest checkpoint also keeps the replay buffer
+eval:
+  env_kwargs: {scenario: icra2021_c2}
+  eval_freq: 20000
+  n_eval_episodes: 5
+  seed: 12345
+
+uavbuoy/UAVBuoy-v0:
+  n_envs: 1
+  n_timesteps: !!float 3e5
+  policy: MlpPolicy
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  learning_rate: !!float 1e-3
+  buffer_size: 300000
+  learning_starts: 10000
+  batch_size: 256
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 1
+  policy_delay: 2
+  target_policy_noise: 0.2
+  target_noise_clip: 0.5
+  noise_type: normal             # zoo key: Gaussian action noise for exploration
+  noise_std: 0.1
+  policy_kwargs: "dict(net_arch=[64, 64])"
+  env_kwargs:
+    scenario: icra2021_c2
+    action_mode: thrust_pitch
+    reward: {velocity_scale: 0.2}
