@@ -144,6 +144,10 @@ class ModelOptions:
     # the authors' velocity-reference filter subtracts all Stokes drift but adds back only the
     # first component's, so V-bar settles at V0 - u_s2 (spec 3.1)
     setpoint_drops_second_stokes: bool = False
+    # where the velocity reference starts: the authors' filter starts at zero state, i.e. at
+    # V-bar(0) = current + first Stokes drift, however the buoy moves with the waves at t = 0;
+    # True starts it at the buoy's initial surge velocity, so that e_V(0) = 0 in any wave phase
+    setpoint_starts_at_buoy_velocity: bool = True
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -214,6 +218,7 @@ _ICRA2021_OPTIONS = ModelOptions(
     motor_init="authors",
     stokes_drift_height=0.03125,
     setpoint_drops_second_stokes=True,
+    setpoint_starts_at_buoy_velocity=False,
 )
 
 #: The named physics profiles.

@@ -25,7 +25,7 @@ from uavbuoy_gym.hydro import immersion, skin_friction_coefficient
 from uavbuoy_gym.layout import pack_plant
 from uavbuoy_gym.params import STRICT, Finite, NonNegative, PlantParams, Positive, profile
 from uavbuoy_gym.sea import Sea, pack_sea, sea_kinematics
-from uavbuoy_gym.setpoint import SpeedProfile
+from uavbuoy_gym.setpoint import SpeedProfile, pack_setpoint
 
 __all__ = [
     "ConfigError",
@@ -116,6 +116,14 @@ class Scenario:
         else:
             added = removed
         return removed, added
+
+    def packed_setpoint(self) -> tuple[np.ndarray, float, float]:
+        """The velocity reference in kernel form (:func:`uavbuoy_gym.setpoint.pack_setpoint`)."""
+        removed, added = self.setpoint_offsets()
+        start = None
+        if self.plant.options.setpoint_starts_at_buoy_velocity:
+            start = self.initial_buoy()[1][0]
+        return pack_setpoint(self.setpoint, removed, added, start)
 
     def initial_buoy(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """``(q0, q0_dot)``: buoy on the surface at rest relative to the water (spec 8)."""

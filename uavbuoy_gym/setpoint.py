@@ -44,17 +44,21 @@ class SpeedProfile:
 
 
 def pack_setpoint(
-    profile: SpeedProfile, removed_before: float, added_after: float
+    profile: SpeedProfile, removed_before: float, added_after: float,
+    initial_output: float | None = None,
 ) -> tuple[np.ndarray, float, float]:
     """Kernel form: ``(steps, offset, tau)`` with ``steps`` of shape ``(n, 2)`` = (time, jump).
 
     ``removed_before`` is the water velocity the model subtracts before the filter and
-    ``added_after`` what it adds back (m/s); the filter state starts at zero (spec 3.1).
+    ``added_after`` what it adds back (m/s). With ``initial_output=None`` the filter state starts
+    at zero, so V-bar(0) = ``added_after`` (spec 3.1); otherwise the filter starts at rest at
+    V-bar(0) = ``initial_output`` (m/s).
     """
+    start = 0.0 if initial_output is None else initial_output - added_after
     speeds = np.asarray(profile.speeds, dtype=float)
-    jumps = np.diff(speeds, prepend=removed_before)
+    jumps = np.diff(speeds, prepend=removed_before + start)
     steps = np.column_stack([np.asarray(profile.times, dtype=float), jumps])
-    return steps, float(added_after), float(profile.filter_time_constant)
+    return steps, float(added_after + start), float(profile.filter_time_constant)
 
 
 @njit(cache=True)

@@ -48,7 +48,7 @@ from uavbuoy_gym.layout import (
 from uavbuoy_gym.measurements import N_MEAS, measure
 from uavbuoy_gym.plant import initial_state, plant_advance, plant_outputs
 from uavbuoy_gym.scenario import Scenario
-from uavbuoy_gym.setpoint import pack_setpoint, setpoint_rate, setpoint_value
+from uavbuoy_gym.setpoint import setpoint_rate, setpoint_value
 
 __all__ = ["Trace", "simulate"]
 
@@ -166,8 +166,7 @@ def simulate(
     q0, qd0 = scenario.initial_buoy()
     theta0, thrust0 = scenario.initial_pitch_and_thrust()
     s = initial_state(p, q0, qd0, theta0, scenario.initial.omega_u, thrust0)
-    removed, added = scenario.setpoint_offsets()
-    sp, sp_offset, sp_tau = pack_setpoint(scenario.setpoint, removed, added)
+    sp, sp_offset, sp_tau = scenario.packed_setpoint()
     pitch_gains = (pitch or PitchLoopGains()).pack(p.uav.inertia, dt)
     log = np.zeros((n_steps + 1, N_LOG))
     _run(law, gains, law_state.copy(), s, pack_plant(p), scenario.packed_sea(),

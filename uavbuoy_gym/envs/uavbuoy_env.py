@@ -19,7 +19,7 @@ from uavbuoy_gym.layout import N_STATE, S_AL, S_TH, S_XB, S_ZB, Y_TIME, pack_pla
 from uavbuoy_gym.measurements import M_TENSION, M_THB, M_U1, M_V, M_VBAR
 from uavbuoy_gym.plant import initial_state
 from uavbuoy_gym.scenario import ConfigError, Scenario
-from uavbuoy_gym.setpoint import SpeedProfile, pack_setpoint
+from uavbuoy_gym.setpoint import SpeedProfile
 
 __all__ = ["UAVBuoyEnv"]
 
@@ -274,8 +274,7 @@ class UAVBuoyEnv(gym.Env):
         row[:] = 0.0
         row[core.W_S:core.W_S + N_STATE] = initial_state(plant, q0, qd0, theta0,
                                                           sc.initial.omega_u, thrust0)
-        removed, added = sc.setpoint_offsets()
-        steps, offset, _ = pack_setpoint(sc.setpoint, removed, added)
+        steps, offset, _ = sc.packed_setpoint()
         sp = np.zeros((self._n_seg, 2))
         sp[:, 0] = np.inf
         sp[: len(steps)] = steps
