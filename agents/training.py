@@ -177,8 +177,8 @@ def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
 
 def _unknown(key: str, allowed: list[str] | tuple[str, ...], what: str) -> ConfigError:
     close = difflib.get_close_matches(key, allowed, n=1)
-    hint = f"; did you mean {close[0]!r}?" if close else ""
-    return ConfigError(f"{key}: unknown {what}{hint} allowed: {', '.join(allowed)}")
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    return ConfigError(f"{key}: unknown {what}{hint}; allowed: {', '.join(allowed)}")
 
 
 def _text_number_hint(key: str, value: Any) -> None:
@@ -291,7 +291,7 @@ def load_config(config: str | Path | Mapping[str, Any], *, seed: int | None = No
             if isinstance(key, str) and "UAVBuoy" in key:
                 raise ConfigError(f"{key}: unknown top-level key; the hyperparameters sit under "
                                   f"{ENV_ID!r} (env version mismatch?)")
-            raise _unknown(str(key), allowed_top, "top-level key;")
+            raise _unknown(str(key), allowed_top, "top-level key")
     if "algo" not in data:
         raise ConfigError(f"algo: missing; one of {', '.join(ALGOS)}")
     algo = data["algo"]
@@ -305,7 +305,7 @@ def load_config(config: str | Path | Mapping[str, Any], *, seed: int | None = No
 
     # keys of the env block against the zoo's and the algorithm's
     params = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
-    takes = [p for p in params if p not in RESERVED and p != "policy"]
+    takes = [p for p in params if p not in RESERVED and p != "policy" and p not in ZOO_KEYS]
     allowed = [*ZOO_KEYS, *(ZOO_NOISE_KEYS if algo in OFF_POLICY else ()), *takes]
     for key in block:
         name = f"{ENV_ID}.{key}"
@@ -315,8 +315,8 @@ def load_config(config: str | Path | Mapping[str, Any], *, seed: int | None = No
             raise ConfigError(f"{name}: zoo option not supported by uavbuoy train")
         if key not in allowed:
             close = difflib.get_close_matches(str(key), allowed, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise ConfigError(f"{name}: unknown hyperparameter of {cls.__name__}{hint} "
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ConfigError(f"{name}: unknown hyperparameter of {cls.__name__}{hint}; "
                               f"allowed: {', '.join(allowed)}")
 
     top = {**DEFAULTS, **{k: data[k] for k in TOP_LEVEL_KEYS if k in data and k != "eval"}}
@@ -392,7 +392,7 @@ def load_config(config: str | Path | Mapping[str, Any], *, seed: int | None = No
     ev = _mapping(data.get("eval"), "eval")
     for key in ev:
         if key not in EVAL_KEYS:
-            raise _unknown(f"eval.{key}", [f"eval.{k}" for k in EVAL_KEYS], "eval option;")
+            raise _unknown(f"eval.{key}", [f"eval.{k}" for k in EVAL_KEYS], "eval option")
     ev = {**EVAL_DEFAULTS, "seed": seed_ + EVAL_SEED_OFFSET, "env_kwargs": {}, **ev}
     eval_over = _mapping(ev["env_kwargs"], "eval.env_kwargs")
     eval_freq = _int(ev["eval_freq"], "eval.eval_freq")
@@ -447,7 +447,7 @@ def _normalize(value: Any, hyper: Mapping[str, Any]) -> tuple[bool, dict[str, An
                if p not in ("self", "venv", "training")]
     for k in kwargs:
         if k not in allowed:
-            raise _unknown(f"{key}.{k}", [f"{key}.{a}" for a in allowed], "VecNormalize option;")
+            raise _unknown(f"{key}.{k}", [f"{key}.{a}" for a in allowed], "VecNormalize option")
     if on and "gamma" in hyper:
         kwargs["gamma"] = hyper["gamma"]
     return on, kwargs
@@ -518,8 +518,7 @@ def _progress_bar_available() -> bool:
     return all(importlib.util.find_spec(m) is not None for m in ("tqdm", "rich"))
 
 
-def _vec_env(cfg: TrainConfig, n_envs: int, seed: int, env_kwargs: dict[str, Any],
-             subproc: bool) -> Any:
+def _vec_env(n_envs: int, seed: int, env_kwargs: dict[str, Any], subproc: bool) -> Any:
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -579,7 +578,8 @@ def run(config: str | Path | Mapping[str, Any], out_dir: str | Path | None = Non
     """Train an agent from ``config`` and return its run folder.
 
     ``out_dir`` defaults to ``runs/<config-stem>-seed<seed>`` (with ``resume``: the run folder
-    of the checkpoint); a non-empty folder is refused unless resuming. ``seed`` and
+    of the checkpoint); a non-empty folder is refused unless it is the run folder of the
+    checkpoint resumed. ``seed`` and
     ``total_timesteps`` override the config's ``seed`` and ``n_timesteps``. ``resume`` is a
     checkpoint ``.zip`` (``RUN/checkpoints/rl_model_<N>_steps.zip``, or a run's ``model.zip``):
     the model, its VecNormalize statistics and (SAC/TD3) replay buffer saved beside it are
@@ -615,7 +615,8 @@ def run(config: str | Path | Mapping[str, Any], out_dir: str | Path | None = Non
                               f"was trained with VecNormalize ({vecnorm_path})")
     folder = Path(out_dir) if out_dir is not None else (
         _run_folder_of(ckpt) if ckpt is not None else _default_out(cfg))
-    if ckpt is None and folder.exists() and any(folder.iterdir()):
+    own = ckpt is not None and folder.resolve() == _run_folder_of(ckpt).resolve()
+    if not own and folder.exists() and any(folder.iterdir()):
         latest = _latest_checkpoint(folder)
         how = f" or continue it with --resume {latest}" if latest else ""
         raise ConfigError(f"out: {folder} is not empty; choose another folder{how}")
@@ -627,9 +628,9 @@ def run(config: str | Path | Mapping[str, Any], out_dir: str | Path | None = Non
     torch.set_num_threads(cfg.torch_threads)
     venv = eval_venv = None
     try:
-        venv = _vec_env(cfg, cfg.n_envs, cfg.seed, cfg.env_kwargs, cfg.vec_env == "subproc")
+        venv = _vec_env(cfg.n_envs, cfg.seed, cfg.env_kwargs, cfg.vec_env == "subproc")
         if cfg.eval_freq > 0:
-            eval_venv = _vec_env(cfg, 1, cfg.eval_seed, cfg.eval_env_kwargs, False)
+            eval_venv = _vec_env(1, cfg.eval_seed, cfg.eval_env_kwargs, False)
         model, venv, eval_venv, start = _build_model(cfg, venv, eval_venv, ckpt, vecnorm_path,
                                                      replay_path, verbose)
         if start >= cfg.n_timesteps:
@@ -921,7 +922,8 @@ def train_from_args(args: argparse.Namespace) -> int:
     try:
         folder = run(args.config, args.out, seed=args.seed, total_timesteps=args.timesteps,
                      resume=args.resume, progress_bar=not args.no_progress,
-                     log_formats=tuple(args.log or ("csv",)), verbose=args.verbose)
+                     log_formats=tuple(getattr(args, "log", None) or ("csv",)),
+                     verbose=getattr(args, "verbose", 0))
     except TrainingInterrupted as exc:
         print(f"uavbuoy: interrupted at {exc.num_timesteps} steps; continue with: uavbuoy "
               f"train {args.config} --resume {exc.checkpoint}", file=sys.stderr)

@@ -2,24 +2,18 @@
 
 from __future__ import annotations
 
-import copy
-import math
 from importlib.metadata import entry_points
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
-from uavbuoy_gym.attitude import PitchLoopGains
 from uavbuoy_gym.envs import core
-from uavbuoy_gym.envs.config import EnvConfig, make_config, resolve_scenario
-from uavbuoy_gym.envs.observation import observation_entries
-from uavbuoy_gym.layout import N_STATE, S_AL, S_TH, S_XB, S_ZB, Y_TIME, pack_plant
+from uavbuoy_gym.envs.config import EnvConfig, make_config
+from uavbuoy_gym.envs.model import EnvModel
+from uavbuoy_gym.layout import N_STATE, S_AL, S_TH, S_XB, S_ZB, Y_TIME
 from uavbuoy_gym.measurements import M_TENSION, M_THB, M_U1, M_V, M_VBAR
-from uavbuoy_gym.plant import initial_state
 from uavbuoy_gym.scenario import ConfigError, Scenario
-from uavbuoy_gym.setpoint import SpeedProfile
 
 __all__ = ["UAVBuoyEnv"]
 
@@ -128,161 +122,39 @@ class UAVBuoyEnv(gym.Env):
         cfg = make_config(config, render_mode=render_mode, **kwargs)
         self.config: EnvConfig = cfg
         self.render_mode = cfg.render_mode
-        self.scenario: Scenario = resolve_scenario(cfg)
-        plant = self.scenario.plant
-        dt = plant.options.dt
-        n_sub = round(1.0 / (cfg.control_frequency * dt))
-        if n_sub < 1 or abs(n_sub * dt * cfg.control_frequency - 1.0) > 1e-9:
-            raise ConfigError(
-                f"control_frequency: {cfg.control_frequency} Hz is not the physics rate "
-                f"{1 / dt:g} Hz divided by a whole number (e.g. 50, 100, 250, 500)"
-            )
-        self.physics_dt = dt
-        self.n_substeps = n_sub
-        self.control_dt = n_sub * dt
+        model = EnvModel(cfg)
+        self.model = model
+        self.scenario: Scenario = model.scenario
+        self.physics_dt = model.physics_dt
+        self.n_substeps = model.n_substeps
+        self.control_dt = model.control_dt
+        self.episode_duration = model.episode_duration
+        self.max_steps = model.max_steps
+        self.residual = model.residual
+        self.entries = model.entries
+        self.observation_index = model.observation_index
+        self.observation_scales = model.observation_scales
+        self.observation_space = model.observation_space
+        self.action_space = model.action_space
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_dt)}
-        duration = cfg.episode_duration or self.scenario.duration
-        self.episode_duration = duration
-        self.max_steps = round(duration / self.control_dt)
-        self.residual = cfg.action_mode == "residual"
-        self.entries = observation_entries(cfg.preview_horizons, self.residual)
-        self.observation_index = {e.name: i for i, e in enumerate(self.entries)}
-        self.observation_scales = np.array([e.scale for e in self.entries])
-        n_obs = len(self.entries)
-        self.observation_space = spaces.Box(-cfg.observation_clip, cfg.observation_clip,
-                                            (n_obs,), np.float64)
-        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self._cfg_vec = self._pack_config(n_obs)
-        seg_cap = math.ceil(duration / cfg.random_setpoint.segment_duration_range[0]) + 1
-        self._n_seg = max(len(self.scenario.setpoint.times), seg_cap)
-        self._cfg_vec[core.E_NSEG] = self._n_seg
-        self._ws = np.zeros((1, core.workspace_width(self._n_seg)))
-        self._waves = np.zeros((1, len(self.scenario.sea.components), 6))
-        self._obs = np.zeros((1, n_obs))
-        self._out = np.zeros((1, core.N_OUT))
-        self._act = np.zeros((1, 2))
+        self._cfg_vec = model.cfg_vec
+        self._ws, self._waves, self._obs, self._out, self._act = model.workspace(1)
         self._mask = np.ones(1, dtype=np.bool_)
-        self._ref_action = np.zeros(2)
         self._reference = load_reference_policy(cfg.residual_reference, self) if self.residual \
             else None
         self._renderer = None
         self._needs_reset = True
 
-    # --- construction helpers -----------------------------------------------------------
-    def _pack_config(self, n_obs: int) -> np.ndarray:
-        cfg = self.config
-        plant = self.scenario.plant
-        t = cfg.termination
-        r = cfg.reward
-        head = np.zeros(core.E_P0)
-        head[core.E_NSUB] = self.n_substeps
-        head[core.E_MODE] = {"thrust_pitch": core.MODE_THRUST_PITCH,
-                             "thrust_torque": core.MODE_THRUST_TORQUE,
-                             "residual": core.MODE_RESIDUAL}[cfg.action_mode]
-        head[core.E_U1_LO], head[core.E_U1_HI] = cfg.thrust_range
-        head[core.E_PITCH_RANGE] = cfg.pitch_range
-        head[core.E_TORQUE_RANGE] = cfg.torque_range
-        head[core.E_RES_THRUST] = cfg.residual_thrust_range
-        head[core.E_RES_PITCH] = cfg.residual_pitch_range
-        head[core.E_TAU] = self.scenario.setpoint.filter_time_constant
-        head[core.E_NPREV] = len(cfg.preview_horizons)
-        head[core.E_CLIP] = cfg.observation_clip
-        head[core.E_T_FLOOR] = t.tension_floor
-        head[core.E_TERM_SLACK] = t.terminate_on_slack
-        head[core.E_HANG_IMM] = t.hanging_immersion_floor
-        head[core.E_TERM_HANG] = t.terminate_on_hanging
-        head[core.E_IMM_FLOOR] = t.immersion_floor
-        head[core.E_TERM_FLY] = t.terminate_on_fly_over
-        head[core.E_CLEAR_FLOOR] = t.uav_clearance_floor
-        head[core.E_TERM_UAV] = t.terminate_on_uav_water
-        head[core.E_RW_V], head[core.E_RS_V] = r.velocity, r.velocity_scale
-        head[core.E_RW_Z], head[core.E_RS_Z] = r.altitude, r.altitude_scale
-        head[core.E_RW_E], head[core.E_RW_DA], head[core.E_RW_M] = r.effort, r.action_rate, r.margin
-        head[core.E_R_TBAND], head[core.E_R_IBAND] = r.tension_band, r.immersion_band
-        head[core.E_R_PENALTY] = r.termination_penalty
-        head[core.E_DURATION] = self.episode_duration
-        pitch = PitchLoopGains().pack(plant.uav.inertia, plant.options.dt)
-        scales = self.observation_scales
-        return np.concatenate([head, pack_plant(plant), pitch,
-                               np.asarray(cfg.preview_horizons, dtype=float), scales])
-
     def observation_table(self) -> list[tuple[str, str, float, str]]:
         """(name, unit, scale, description) of each observation entry."""
-        return [(e.name, e.unit, e.scale, e.description) for e in self.entries]
-
-    # --- episode ---------------------------------------------------------------------------
-    def _draw_setpoint(self) -> SpeedProfile:
-        rs = self.config.random_setpoint
-        times, speeds = [0.0], []
-        while True:
-            speeds.append(float(self.np_random.uniform(*rs.speed_range)))
-            nxt = times[-1] + float(self.np_random.uniform(*rs.segment_duration_range))
-            if nxt >= self.episode_duration:
-                break
-            times.append(nxt)
-        return SpeedProfile(tuple(times), tuple(speeds),
-                            self.scenario.setpoint.filter_time_constant)
-
-    def _episode_scenario(self, options: dict[str, Any]) -> Scenario:
-        unknown = set(options) - {"phases", "setpoint"}
-        if unknown:
-            raise ValueError(f"reset options: unknown key {sorted(unknown)[0]!r}; allowed: "
-                             "phases, setpoint")
-        sea = self.scenario.sea
-        n = len(sea.components)
-        if "phases" in options:
-            phases = np.asarray(options["phases"], dtype=float)
-            if phases.shape != (n,) or not np.all(np.isfinite(phases)):
-                raise ValueError(f"reset options: phases must be {n} finite numbers (rad), "
-                                 f"got {options['phases']!r}")
-        elif self.config.random_phases:
-            phases = self.np_random.uniform(-np.pi, np.pi, n)
-        else:
-            phases = np.array([c.phase for c in sea.components])
-        if "setpoint" in options:
-            sp = options["setpoint"]
-            try:
-                profile = SpeedProfile(tuple(sp["times"]), tuple(sp["speeds"]),
-                                       sp.get("filter_time_constant",
-                                              self.scenario.setpoint.filter_time_constant))
-            except (KeyError, TypeError, ValueError) as exc:
-                raise ValueError(f"reset options: setpoint needs times and speeds ({exc})") \
-                    from None
-        elif self.config.setpoint == "random":
-            profile = self._draw_setpoint()
-        else:
-            profile = self.scenario.setpoint
-        if len(profile.times) > self._n_seg:
-            raise ValueError(f"reset options: setpoint has {len(profile.times)} segments, at "
-                             f"most {self._n_seg} fit this env")
-        # a shallow copy with two fields swapped: both were validated on their own, and
-        # re-validating the whole scenario at every reset would cost more than the episode start
-        episode = copy.copy(self.scenario)
-        object.__setattr__(episode, "sea", sea.with_phases(phases) if n else sea)
-        object.__setattr__(episode, "setpoint", profile)
-        return episode
+        return self.model.observation_table()
 
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        sc = self._episode_scenario(options or {})
+        sc = self.model.episode_scenario(self.np_random, options or {})
         self._episode = sc
-        plant = sc.plant
-        q0, qd0 = sc.initial_buoy()
-        theta0, thrust0 = sc.initial_pitch_and_thrust()
-        row = self._ws[0]
-        row[:] = 0.0
-        row[core.W_S:core.W_S + N_STATE] = initial_state(plant, q0, qd0, theta0,
-                                                          sc.initial.omega_u, thrust0)
-        steps, offset, _ = sc.packed_setpoint()
-        sp = np.zeros((self._n_seg, 2))
-        sp[:, 0] = np.inf
-        sp[: len(steps)] = steps
-        row[core.W_SP:] = sp.ravel()
-        row[core.W_SPOFF] = offset
-        row[core.W_CUR] = sc.sea.current
-        row[core.W_ZREF] = sc.altitude_ref()
-        self._waves[0] = sc.packed_sea()
+        self.model.write_row(self._ws[0], self._waves[0], sc)
         core.reset_rows(self._ws, self._cfg_vec, self._waves, self._obs, self._out, self._mask)
         self._needs_reset = False
         self._last_obs = self._obs[0].copy()
@@ -290,9 +162,7 @@ class UAVBuoyEnv(gym.Env):
             self._reference.reset()
             self._update_reference()
         info = self._info(terminated=False, truncated=False)
-        info["sea_phases"] = [c.phase for c in sc.sea.components]
-        info["setpoint_times"] = list(sc.setpoint.times)
-        info["setpoint_speeds"] = list(sc.setpoint.speeds)
+        info.update(self.model.episode_info(sc))
         if self.render_mode == "human":
             self.render()
         return self._last_obs.copy(), info

@@ -1,0 +1,185 @@
+"""What the single env and the vector env share: the resolved options, the observation layout,
+the kernels' config vector, and how an episode is drawn and written into a workspace row."""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from uavbuoy_gym.attitude import PitchLoopGains
+from uavbuoy_gym.envs import core
+from uavbuoy_gym.envs.config import EnvConfig, resolve_scenario
+from uavbuoy_gym.envs.observation import observation_entries
+from uavbuoy_gym.layout import N_STATE, pack_plant
+from uavbuoy_gym.plant import initial_state
+from uavbuoy_gym.scenario import ConfigError, Scenario
+from uavbuoy_gym.setpoint import SpeedProfile
+
+__all__ = ["EnvModel"]
+
+
+class EnvModel:
+    """The fixed part of ``UAVBuoy-v0`` for one :class:`EnvConfig`."""
+
+    def __init__(self, cfg: EnvConfig) -> None:
+        self.config = cfg
+        self.scenario: Scenario = resolve_scenario(cfg)
+        dt = self.scenario.plant.options.dt
+        n_sub = round(1.0 / (cfg.control_frequency * dt))
+        if n_sub < 1 or abs(n_sub * dt * cfg.control_frequency - 1.0) > 1e-9:
+            raise ConfigError(
+                f"control_frequency: {cfg.control_frequency} Hz is not the physics rate "
+                f"{1 / dt:g} Hz divided by a whole number (e.g. 50, 100, 250, 500)"
+            )
+        self.physics_dt = dt
+        self.n_substeps = n_sub
+        self.control_dt = n_sub * dt
+        self.episode_duration = cfg.episode_duration or self.scenario.duration
+        self.max_steps = round(self.episode_duration / self.control_dt)
+        self.residual = cfg.action_mode == "residual"
+        self.entries = observation_entries(cfg.preview_horizons, self.residual)
+        self.observation_index = {e.name: i for i, e in enumerate(self.entries)}
+        self.observation_scales = np.array([e.scale for e in self.entries])
+        self.n_obs = len(self.entries)
+        self.observation_space = spaces.Box(-cfg.observation_clip, cfg.observation_clip,
+                                            (self.n_obs,), np.float64)
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        seg_cap = math.ceil(self.episode_duration / cfg.random_setpoint.segment_duration_range[0])
+        self.n_seg = max(len(self.scenario.setpoint.times), seg_cap + 1)
+        self.cfg_vec = self._pack_config()
+        self.cfg_vec[core.E_NSEG] = self.n_seg
+
+    def _pack_config(self) -> np.ndarray:
+        cfg = self.config
+        plant = self.scenario.plant
+        t = cfg.termination
+        r = cfg.reward
+        head = np.zeros(core.E_P0)
+        head[core.E_NSUB] = self.n_substeps
+        head[core.E_MODE] = {"thrust_pitch": core.MODE_THRUST_PITCH,
+                             "thrust_torque": core.MODE_THRUST_TORQUE,
+                             "residual": core.MODE_RESIDUAL}[cfg.action_mode]
+        head[core.E_U1_LO], head[core.E_U1_HI] = cfg.thrust_range
+        head[core.E_PITCH_RANGE] = cfg.pitch_range
+        head[core.E_TORQUE_RANGE] = cfg.torque_range
+        head[core.E_RES_THRUST] = cfg.residual_thrust_range
+        head[core.E_RES_PITCH] = cfg.residual_pitch_range
+        head[core.E_TAU] = self.scenario.setpoint.filter_time_constant
+        head[core.E_NPREV] = len(cfg.preview_horizons)
+        head[core.E_CLIP] = cfg.observation_clip
+        head[core.E_T_FLOOR] = t.tension_floor
+        head[core.E_TERM_SLACK] = t.terminate_on_slack
+        head[core.E_HANG_IMM] = t.hanging_immersion_floor
+        head[core.E_TERM_HANG] = t.terminate_on_hanging
+        head[core.E_IMM_FLOOR] = t.immersion_floor
+        head[core.E_TERM_FLY] = t.terminate_on_fly_over
+        head[core.E_CLEAR_FLOOR] = t.uav_clearance_floor
+        head[core.E_TERM_UAV] = t.terminate_on_uav_water
+        head[core.E_RW_V], head[core.E_RS_V] = r.velocity, r.velocity_scale
+        head[core.E_RW_Z], head[core.E_RS_Z] = r.altitude, r.altitude_scale
+        head[core.E_RW_E], head[core.E_RW_DA], head[core.E_RW_M] = r.effort, r.action_rate, r.margin
+        head[core.E_R_TBAND], head[core.E_R_IBAND] = r.tension_band, r.immersion_band
+        head[core.E_R_PENALTY] = r.termination_penalty
+        head[core.E_DURATION] = self.episode_duration
+        pitch = PitchLoopGains().pack(plant.uav.inertia, plant.options.dt)
+        scales = self.observation_scales
+        return np.concatenate([head, pack_plant(plant), pitch,
+                               np.asarray(cfg.preview_horizons, dtype=float), scales])
+
+    def observation_table(self) -> list[tuple[str, str, float, str]]:
+        """(name, unit, scale, description) of each observation entry."""
+        return [(e.name, e.unit, e.scale, e.description) for e in self.entries]
+
+    def workspace(self, n: int) -> tuple[np.ndarray, ...]:
+        """Arrays for ``n`` envs: workspace, waves, observations, outputs, actions."""
+        return (
+            np.zeros((n, core.workspace_width(self.n_seg))),
+            np.zeros((n, len(self.scenario.sea.components), 6)),
+            np.zeros((n, self.n_obs)),
+            np.zeros((n, core.N_OUT)),
+            np.zeros((n, 2)),
+        )
+
+    # --- episodes ------------------------------------------------------------------------
+    def draw_setpoint(self, rng: np.random.Generator) -> SpeedProfile:
+        """A random piecewise-constant profile covering the episode."""
+        rs = self.config.random_setpoint
+        times, speeds = [0.0], []
+        while True:
+            speeds.append(float(rng.uniform(*rs.speed_range)))
+            nxt = times[-1] + float(rng.uniform(*rs.segment_duration_range))
+            if nxt >= self.episode_duration:
+                break
+            times.append(nxt)
+        return SpeedProfile(tuple(times), tuple(speeds),
+                            self.scenario.setpoint.filter_time_constant)
+
+    def episode_scenario(self, rng: np.random.Generator, options: dict[str, Any]) -> Scenario:
+        """The scenario of one episode: phases and setpoint drawn from ``rng`` or given."""
+        unknown = set(options) - {"phases", "setpoint"}
+        if unknown:
+            raise ValueError(f"reset options: unknown key {sorted(unknown)[0]!r}; allowed: "
+                             "phases, setpoint")
+        sea = self.scenario.sea
+        n = len(sea.components)
+        if "phases" in options:
+            phases = np.asarray(options["phases"], dtype=float)
+            if phases.shape != (n,) or not np.all(np.isfinite(phases)):
+                raise ValueError(f"reset options: phases must be {n} finite numbers (rad), "
+                                 f"got {options['phases']!r}")
+        elif self.config.random_phases:
+            phases = rng.uniform(-np.pi, np.pi, n)
+        else:
+            phases = np.array([c.phase for c in sea.components])
+        if "setpoint" in options:
+            sp = options["setpoint"]
+            try:
+                profile = SpeedProfile(tuple(sp["times"]), tuple(sp["speeds"]),
+                                       sp.get("filter_time_constant",
+                                              self.scenario.setpoint.filter_time_constant))
+            except (KeyError, TypeError, ValueError) as exc:
+                raise ValueError(f"reset options: setpoint needs times and speeds ({exc})") \
+                    from None
+        elif self.config.setpoint == "random":
+            profile = self.draw_setpoint(rng)
+        else:
+            profile = self.scenario.setpoint
+        if len(profile.times) > self.n_seg:
+            raise ValueError(f"reset options: setpoint has {len(profile.times)} segments, at "
+                             f"most {self.n_seg} fit this env")
+        # a shallow copy with two fields swapped: both were validated on their own, and
+        # re-validating the whole scenario at every reset would cost more than the episode start
+        episode = copy.copy(self.scenario)
+        object.__setattr__(episode, "sea", sea.with_phases(phases) if n else sea)
+        object.__setattr__(episode, "setpoint", profile)
+        return episode
+
+    def write_row(self, row: np.ndarray, waves: np.ndarray, sc: Scenario) -> None:
+        """Initial state, setpoint, current and waves of episode ``sc`` into one row."""
+        q0, qd0 = sc.initial_buoy()
+        theta0, thrust0 = sc.initial_pitch_and_thrust()
+        row[:] = 0.0
+        row[core.W_S:core.W_S + N_STATE] = initial_state(sc.plant, q0, qd0, theta0,
+                                                          sc.initial.omega_u, thrust0)
+        steps, offset, _ = sc.packed_setpoint()
+        sp = np.zeros((self.n_seg, 2))
+        sp[:, 0] = np.inf
+        sp[: len(steps)] = steps
+        row[core.W_SP:] = sp.ravel()
+        row[core.W_SPOFF] = offset
+        row[core.W_CUR] = sc.sea.current
+        row[core.W_ZREF] = sc.altitude_ref()
+        waves[:] = sc.packed_sea()
+
+    @staticmethod
+    def episode_info(sc: Scenario) -> dict[str, Any]:
+        """What an episode drew, for replay through ``reset(options=...)``."""
+        return {
+            "sea_phases": [c.phase for c in sc.sea.components],
+            "setpoint_times": list(sc.setpoint.times),
+            "setpoint_speeds": list(sc.setpoint.speeds),
+        }
