@@ -457,7 +457,9 @@ def check_env_kwargs(cfg: TrainConfig) -> tuple[Any, Any]:
     """Build one training env and one eval env; their (observation, action) spaces.
 
     A bad option raises the env's :class:`ConfigError`, prefixed with where it came from; an
-    eval env whose spaces differ from the training env's is refused.
+    eval env whose spaces differ from the training env's is refused, and so are episodes longer
+    than the registered TimeLimit (3000 steps) unless ``max_episode_steps`` (a keyword of
+    ``gymnasium.make``) is in the env_kwargs.
     """
     import gymnasium as gym
 
@@ -470,8 +472,14 @@ def check_env_kwargs(cfg: TrainConfig) -> tuple[Any, Any]:
             raise ConfigError(f"{where}.{exc}") from None
         except TypeError as exc:
             raise ConfigError(f"{where}: {exc}") from None
-        spaces.append((env.observation_space, env.action_space))
+        limit = env.spec.max_episode_steps if env.spec is not None else None
+        steps = env.unwrapped.max_steps
         env.close()
+        if limit is not None and steps > limit:
+            raise ConfigError(f"{where}: episodes of {steps} steps would be cut at {limit} by "
+                              f"the registered TimeLimit; add max_episode_steps: {steps} (or "
+                              "-1) to env_kwargs")
+        spaces.append((env.observation_space, env.action_space))
     (obs, act), (eval_obs, eval_act) = spaces
     for name, a, b in (("observation_space", obs, eval_obs), ("action_space", act, eval_act)):
         if space_signature(a) != space_signature(b):
@@ -579,8 +587,8 @@ def run(config: str | Path | Mapping[str, Any], out_dir: str | Path | None = Non
 
     ``out_dir`` defaults to ``runs/<config-stem>-seed<seed>`` (with ``resume``: the run folder
     of the checkpoint); a non-empty folder is refused unless it is the run folder of the
-    checkpoint resumed. ``seed`` and
-    ``total_timesteps`` override the config's ``seed`` and ``n_timesteps``. ``resume`` is a
+    checkpoint resumed. ``seed`` and ``total_timesteps`` override the config's ``seed`` and
+    ``n_timesteps``. ``resume`` is a
     checkpoint ``.zip`` (``RUN/checkpoints/rl_model_<N>_steps.zip``, or a run's ``model.zip``):
     the model, its VecNormalize statistics and (SAC/TD3) replay buffer saved beside it are
     loaded and training continues with ``reset_num_timesteps=False`` up to ``n_timesteps`` in
@@ -591,7 +599,7 @@ def run(config: str | Path | Mapping[str, Any], out_dir: str | Path | None = Non
     checkpoint and raises :class:`TrainingInterrupted`.
     """
     cfg = load_config(config, seed=seed, total_timesteps=total_timesteps)
-    formats = ["csv", *(f for f in log_formats if f != "csv")]
+    formats = list(dict.fromkeys(["csv", *log_formats]))
     for fmt in formats:
         if fmt not in LOG_FORMATS:
             raise ConfigError(f"log: unknown format {fmt!r}; allowed: {', '.join(LOG_FORMATS)}")
@@ -673,7 +681,10 @@ def _build_model(cfg: TrainConfig, venv: Any, eval_venv: Any, ckpt: Path | None,
             else:
                 warnings.warn(f"resume: no replay buffer {replay_path}; the replay buffer "
                               "starts empty", stacklevel=3)
-        return model, venv, eval_venv, int(model.num_timesteps)
+        start = int(model.num_timesteps)
+        # new draws for the rest of the run (not a replay of its first episodes), reproducible
+        model.set_random_seed(int(np.random.SeedSequence([cfg.seed, start]).generate_state(1)[0]))
+        return model, venv, eval_venv, start
     kwargs = dict(cfg.hyperparams)
     if cfg.noise is not None:
         n = int(np.prod(venv.action_space.shape))
@@ -865,7 +876,7 @@ def plot_training_curve(folder: str | Path, title: str = "") -> Path:
             res = np.asarray(data["results"], dtype=float).reshape(len(t), -1)
         if len(t):
             mean, std = res.mean(axis=1), res.std(axis=1)
-            ax.plot(t, mean, "o-", color="C1", label="held-out eval (mean ± std)")
+            ax.plot(t, mean, "o-", color="C1", markersize=3, label="held-out eval (mean ± std)")
             ax.fill_between(t, mean - std, mean + std, color="C1", alpha=0.25)
     if not ax.lines:
         ax.text(0.5, 0.5, "no episode finished yet", ha="center", va="center",

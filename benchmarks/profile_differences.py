@@ -105,6 +105,15 @@ SWITCH_NOTES: dict[str, tuple[str, str]] = {
         "u_t+u_w+u_s, so V-bar settles at V0 - u_s2 (4.98 / 2.98 m/s in C2). 'False' adds back "
         "what it removed, so V-bar settles at V0. C1 has no waves.",
     ),
+    "setpoint_starts_at_buoy_velocity": (
+        "spec 3.1, 8; eq_V_desired",
+        "The model's V-bar filter starts from zero state, so V-bar(0) = current + u_s whatever "
+        "the buoy's initial surge velocity (current + u_s + u_s2 + orbital velocity): in C2 "
+        "e_V(0) = u_s2 = 1.8 cm/s. 'True' starts the filter at rest at the buoy's initial "
+        "velocity, so e_V(0) = 0 in any wave phase. In C1 both are 0. "
+        "With the other switches at default, C2 already has V-bar(0) = V(0) (phase 0, no "
+        "dropped drift), so this row adds nothing to the all-switches row.",
+    ),
 }
 
 

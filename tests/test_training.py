@@ -203,6 +203,21 @@ def test_interrupted_run_resumes(monkeypatch, tmp_path):
     assert (meta["n_timesteps"], meta["resumed_at_timesteps"]) == (512, 128)
 
 
+def test_resume_is_reproducible(trained, tmp_path):
+    """Two resumes from the same checkpoint train the same weights."""
+    import torch
+    from stable_baselines3 import TD3
+
+    weights = []
+    for name in ("a", "b"):
+        folder = _copy(trained("td3"), tmp_path / name)
+        training.run(SMOKE["td3"], resume=folder / "checkpoints" / "rl_model_512_steps.zip",
+                     total_timesteps=768, progress_bar=False)
+        weights.append(TD3.load(folder / "model.zip").policy.state_dict())
+    assert weights[0].keys() == weights[1].keys()
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+
+
 def test_resume_refusals(trained, tmp_path):
     folder = _copy(trained("ppo"), tmp_path)
     ckpt = folder / "checkpoints" / "rl_model_512_steps.zip"
@@ -303,6 +318,9 @@ BAD_CONFIGS = {
         r"env_kwargs\.contol_frequency: unknown option"),
     "env_kwargs-bad-value": (lambda c: _block(c)["env_kwargs"].update(control_frequency=7.0),
                              r"env_kwargs\.control_frequency"),
+    "episode-longer-than-the-time-limit": (
+        lambda c: _block(c)["env_kwargs"].update(episode_duration=61.0),
+        r"env_kwargs: episodes of 3050 steps would be cut at 3000 .*max_episode_steps: 3050"),
     "eval-env_kwargs": (lambda c: c["eval"].update(env_kwargs={"scenaro": "icra2021_c1"}),
                         r"eval\.env_kwargs\.scenaro: unknown option"),
     "eval-changes-spaces": (lambda c: c["eval"].update(env_kwargs={"action_mode": "residual"}),
@@ -349,6 +367,13 @@ def test_unusable_hyperparameters_are_a_config_error(tmp_path):
     with pytest.raises(ConfigError, match=r"PPO hyperparameters are not usable"):
         training.run(cfg, tmp_path / "out", progress_bar=False)
     assert not (tmp_path / "out").exists()
+
+
+def test_max_episode_steps_lifts_the_time_limit():
+    cfg = _smoke_dict()
+    _block(cfg)["env_kwargs"].update(episode_duration=61.0, max_episode_steps=-1)
+    obs, _ = training.check_env_kwargs(training.load_config(cfg))
+    assert obs.shape == (30,)
 
 
 def test_off_policy_noise_keys():
@@ -505,6 +530,7 @@ def test_progress_bar_falls_back_without_tqdm_or_rich(monkeypatch, tmp_path):
     assert (tmp_path / "run" / "model.zip").is_file()
 
 
+@pytest.mark.slow  # worker start-up: 7 s alone, 23 s inside the full suite
 def test_subproc_vec_env(tmp_path):
     cfg = _smoke_dict("td3")
     cfg["vec_env"] = "subproc"

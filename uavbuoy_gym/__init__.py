@@ -40,5 +40,6 @@ if ENV_ID not in registry:
     register(
         id=ENV_ID,
         entry_point="uavbuoy_gym.envs.uavbuoy_env:UAVBuoyEnv",
+        vector_entry_point="uavbuoy_gym.envs.vector_env:UAVBuoyVectorEnv",
         max_episode_steps=3000,  # 60 s at the default 50 Hz
     )

@@ -7,6 +7,8 @@ y_k = C x_k with C = b[1:], because the model's ``InitialStates`` are given in t
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numba import njit
 from scipy import signal
@@ -20,8 +22,12 @@ def c2d_zoh(num: list[float], den: list[float], dt: float) -> tuple[np.ndarray, 
     return b / a[0], np.asarray(a) / a[0]
 
 
+@functools.lru_cache(maxsize=64)
 def lowpass_cascade(bandwidths: tuple[float, ...], dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """ZOH discretisation of prod_i 1 / (s / w_i + 1), bandwidths ``w_i`` in rad/s."""
+    """ZOH discretisation of prod_i 1 / (s / w_i + 1), bandwidths ``w_i`` in rad/s.
+
+    Cached: resets and policy construction ask for the same few filters again and again. The
+    arrays returned are shared; do not modify them."""
     den = np.array([1.0])
     for w in bandwidths:
         den = np.polymul(den, [1.0 / w, 1.0])

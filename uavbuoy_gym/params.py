@@ -131,7 +131,7 @@ class ModelOptions:
     # skin-friction coefficient: "ittc" = 0.075/(log10 Re - 2)^2 (the model), "constant" = C_S
     friction_law: Literal["ittc", "constant"] = "ittc"
     # |theta_b| clip (rad); None leaves atan(slope) unclipped (spec 2.3)
-    buoy_pitch_limit: Positive | None = None
+    buoy_pitch_limit: Annotated[float, Field(gt=0, lt=math.pi / 2)] | None = None
     buoy_pitch_zero_at_start: bool = False  # the model's IC block forces theta_b(0) = 0
     # tension output (spec 2.9): doubly finite-differenced UAV position, or the analytic
     # UAV radial balance with l alpha_dot^2

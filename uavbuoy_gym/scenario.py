@@ -24,7 +24,7 @@ from pydantic.dataclasses import dataclass
 from uavbuoy_gym.hydro import immersion, skin_friction_coefficient
 from uavbuoy_gym.layout import pack_plant
 from uavbuoy_gym.params import STRICT, Finite, NonNegative, PlantParams, Positive, profile
-from uavbuoy_gym.sea import Sea, pack_sea, sea_kinematics
+from uavbuoy_gym.sea import WAVE_STOKES, Sea, pack_sea, sea_kinematics
 from uavbuoy_gym.setpoint import SpeedProfile, pack_setpoint
 
 __all__ = [
@@ -101,7 +101,7 @@ class Scenario:
 
     def stokes_drift(self) -> np.ndarray:
         """Per-component Stokes drift (m/s)."""
-        return self.packed_sea()[:, 5]
+        return self.packed_sea()[:, WAVE_STOKES]
 
     def setpoint_offsets(self) -> tuple[float, float]:
         """(water velocity removed before the reference filter, velocity added after) (m/s).
@@ -131,10 +131,10 @@ class Scenario:
         h = p.water.mean_level
         waves = self.packed_sea()
         ic = self.initial
-        zeta0, _, _, _ = sea_kinematics(waves, self.sea.current, ic.x_b, h, 0.0, h)
+        # elevation, and the water velocity at the mean level (z = H, no decay) as the
+        # authors' .m computes it
+        zeta0, vx, vz, _ = sea_kinematics(waves, self.sea.current, ic.x_b, h, 0.0, h)
         z_b = zeta0 + ic.buoy_height_above_surface
-        # the water velocity at the surface point (z = H, no decay), as the authors' .m does
-        _, vx, vz, _ = sea_kinematics(waves, self.sea.current, ic.x_b, h, 0.0, h)
         return (ic.x_b, z_b, ic.alpha), (vx, vz, ic.alpha_dot)
 
     def initial_pitch_and_thrust(self) -> tuple[float, float]:

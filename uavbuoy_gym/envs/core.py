@@ -402,9 +402,11 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray,
 
 
 @njit(cache=True)
-def first_invalid_action(actions: np.ndarray) -> int:
-    """Index of the first row of ``actions`` with a NaN or inf, or -1."""
+def first_invalid_action(actions: np.ndarray, mask: np.ndarray) -> int:
+    """Index of the first row of ``actions`` (among ``mask``) with a NaN or inf, or -1."""
     for b in range(actions.shape[0]):
+        if not mask[b]:
+            continue
         for v in actions[b]:
             if not math.isfinite(v):
                 return b
@@ -413,26 +415,29 @@ def first_invalid_action(actions: np.ndarray) -> int:
 
 @njit(cache=True)
 def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
-              obs: np.ndarray, out: np.ndarray) -> int:
-    """One control step of every row under normalised ``actions`` (B, 2), clipped in place.
+              obs: np.ndarray, out: np.ndarray, mask: np.ndarray) -> int:
+    """One control step of the rows where ``mask`` is set, under normalised ``actions``
+    (B, 2), clipped in place.
 
     Returns -1, or, without stepping anything, the first row whose action is not finite.
     """
-    bad = first_invalid_action(actions)
+    bad = first_invalid_action(actions, mask)
     if bad >= 0:
         return bad
     for b in range(ws.shape[0]):
-        _step_row(ws[b], cfg, waves[b], actions[b], obs[b], out[b])
+        if mask[b]:
+            _step_row(ws[b], cfg, waves[b], actions[b], obs[b], out[b])
     return -1
 
 
 @njit(cache=True, parallel=True)
 def step_rows_parallel(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
-                       obs: np.ndarray, out: np.ndarray) -> int:
+                       obs: np.ndarray, out: np.ndarray, mask: np.ndarray) -> int:
     """:func:`step_rows` with the rows spread over threads."""
-    bad = first_invalid_action(actions)
+    bad = first_invalid_action(actions, mask)
     if bad >= 0:
         return bad
     for b in prange(ws.shape[0]):
-        _step_row(ws[b], cfg, waves[b], actions[b], obs[b], out[b])
+        if mask[b]:
+            _step_row(ws[b], cfg, waves[b], actions[b], obs[b], out[b])
     return -1

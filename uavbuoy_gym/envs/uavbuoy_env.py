@@ -187,7 +187,7 @@ class UAVBuoyEnv(gym.Env):
         except (ValueError, TypeError):
             raise ValueError(f"action must be 2 numbers, got {action!r}") from None
         if core.step_rows(self._ws, self._cfg_vec, self._waves, self._act, self._obs,
-                          self._out) >= 0:
+                          self._out, self._mask) >= 0:
             raise ValueError(f"action contains NaN or inf: {np.asarray(action).tolist()}")
         out = self._out[0]
         terminated = bool(out[core.O_TERMINATED])

@@ -1,0 +1,104 @@
+"""Stable-Baselines3 glue: the native batched env as an SB3 ``VecEnv``, and the switch between
+it and SB3's own ``DummyVecEnv``/``SubprocVecEnv`` of the single env."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecMonitor
+
+import uavbuoy_gym
+from uavbuoy_gym.envs.vector_env import UAVBuoyVectorEnv
+
+__all__ = ["NativeVecEnv", "make_sb3_vec_env"]
+
+VEC_ENV_KINDS = ("native", "dummy", "subproc")
+
+
+class NativeVecEnv(VecEnv):
+    """SB3's ``VecEnv`` over :class:`UAVBuoyVectorEnv`: same-step reset, the final observation
+    in ``info["terminal_observation"]`` and ``info["TimeLimit.truncated"]``, as ``DummyVecEnv``.
+
+    Per-step infos carry ``cost``; the step that ends an episode adds ``is_success`` and
+    ``termination_reason``.
+    """
+
+    def __init__(self, num_envs: int, seed: int | None = None, **env_kwargs: Any) -> None:
+        self.venv = UAVBuoyVectorEnv(num_envs, **env_kwargs)
+        super().__init__(num_envs, self.venv.single_observation_space,
+                         self.venv.single_action_space)
+        self._actions: np.ndarray | None = None
+        self._first_seed = seed
+
+    def reset(self) -> np.ndarray:
+        seeds = self._seeds if any(s is not None for s in self._seeds) else None
+        if seeds is None and self._first_seed is not None:
+            seeds = [self._first_seed + i for i in range(self.num_envs)]
+            self._first_seed = None
+        obs, _ = self.venv.reset(seed=seeds)
+        self._reset_seeds()
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
+        dones = terminated | truncated
+        cost = info["cost"]
+        infos: list[dict[str, Any]] = [{"cost": float(c)} for c in cost]
+        if dones.any():
+            for i in np.flatnonzero(dones):
+                infos[i]["terminal_observation"] = obs[i].copy()
+                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+                infos[i]["is_success"] = bool(info["is_success"][i])
+                infos[i]["termination_reason"] = info["termination_reason"][i]
+            obs = self.venv.restart(dones)
+        return obs, rewards.astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        return [getattr(self.venv, attr_name) for _ in self._indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        setattr(self.venv, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args: Any, indices: Any = None,
+                   **method_kwargs: Any) -> list[Any]:
+        method = getattr(self.venv, method_name)
+        return [method(*method_args, **method_kwargs) for _ in self._indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+        return [False for _ in self._indices(indices)]
+
+    def _indices(self, indices: Any) -> Sequence[int]:
+        if indices is None:
+            return range(self.num_envs)
+        if isinstance(indices, int):
+            return [indices]
+        return list(indices)
+
+
+def make_sb3_vec_env(kind: str, n_envs: int, seed: int = 0,
+                     env_kwargs: dict[str, Any] | None = None) -> VecEnv:
+    """An SB3 vec env of ``UAVBuoy-v0`` with episode statistics (``VecMonitor`` or ``Monitor``).
+
+    ``kind``: ``native`` (the batched env), ``dummy`` or ``subproc`` (SB3's wrappers of
+    ``n_envs`` single envs).
+    """
+    env_kwargs = dict(env_kwargs or {})
+    if kind == "native":
+        return VecMonitor(NativeVecEnv(n_envs, seed=seed, **env_kwargs))
+    if kind in ("dummy", "subproc"):
+        cls = DummyVecEnv if kind == "dummy" else SubprocVecEnv
+        return make_vec_env(uavbuoy_gym.ENV_ID, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs,
+                            vec_env_cls=cls)
+    raise ValueError(f"vec_env: unknown kind {kind!r}; allowed: {', '.join(VEC_ENV_KINDS)}")
+
+

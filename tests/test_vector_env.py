@@ -1,0 +1,153 @@
+"""The natively batched vector env: equal to N single envs, Gymnasium vector conventions, SB3."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import uavbuoy_gym
+from uavbuoy_gym.envs.vector_env import UAVBuoyVectorEnv
+from uavbuoy_gym.scenario import ConfigError
+
+ENV_ID = uavbuoy_gym.ENV_ID
+
+
+def _assert_same_step(r1, r2, k):
+    for x, y in zip(r1[:4], r2[:4], strict=True):
+        assert np.array_equal(x, y), k
+    assert set(r1[4]) == set(r2[4]), (k, set(r1[4]) ^ set(r2[4]))
+    for key, a2 in r2[4].items():
+        a1 = r1[4][key]
+        if a2.dtype == object:
+            assert list(a1) == list(a2), (k, key)
+        else:
+            assert a1.dtype == a2.dtype and np.array_equal(a1, a2), (k, key)
+
+
+@pytest.mark.parametrize(("kwargs", "min_ends"), [({"setpoint": "random"}, 10),
+                                                  ({"action_mode": "residual"}, 2)])
+def test_batched_equals_sync_vector_env_across_autoresets(kwargs, min_ends):
+    """Observations, rewards, terminations, truncations and every info array are identical to
+    SyncVectorEnv over the single env with the same seeds, across many autoresets."""
+    n = 4
+    native = gym.make_vec(ENV_ID, num_envs=n, **kwargs)
+    sync = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync", **kwargs)
+    assert isinstance(native, UAVBuoyVectorEnv)
+    o1, i1 = native.reset(seed=10)
+    o2, i2 = sync.reset(seed=10)
+    assert np.array_equal(o1, o2) and set(i1) == set(i2)
+    rng = np.random.default_rng(0)
+    ends = 0
+    for k in range(700):
+        a = np.clip(rng.normal([-0.45, 0.0], [0.2, 0.3], (n, 2)), -1, 1).astype(np.float32)
+        r1 = native.step(a)
+        r2 = sync.step(a)
+        _assert_same_step(r1, r2, k)
+        ends += int((r1[2] | r1[3]).sum())
+    assert ends >= min_ends  # random actions end episodes: autoreset is exercised
+
+
+def test_vector_metadata_spaces_and_seeding():
+    venv = gym.make_vec(ENV_ID, num_envs=3)
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    assert venv.observation_space.shape == (3, 30) and venv.action_space.shape == (3, 2)
+    assert venv.single_observation_space == gym.make(ENV_ID).observation_space
+    obs_a, _ = venv.reset(seed=5)
+    obs_b, _ = gym.make_vec(ENV_ID, num_envs=3).reset(seed=5)
+    assert np.array_equal(obs_a, obs_b)
+    assert venv.observation_space.contains(obs_a)
+    obs_c, info = venv.reset(seed=6)
+    assert not np.array_equal(obs_a, obs_c)
+    assert info["sea_phases"].shape == (3,) and info["_sea_phases"].all()
+
+
+def test_next_step_autoreset_semantics():
+    """After an episode ends, the next step resets that env: reward 0, not done, new episode."""
+    venv = UAVBuoyVectorEnv(2)
+    venv.reset(seed=0)
+    a = np.array([[-1.0, 0.0], [-0.45, 0.0]])  # env 0: no thrust, the cable goes slack
+    for _ in range(200):
+        obs, rew, term, trunc, info = venv.step(a)
+        if term[0]:
+            break
+    assert term[0] and not term[1] and info["termination_reason"][0] == "slack_cable"
+    assert info["_is_success"][0] and not info["is_success"][0]
+    obs2, rew2, term2, trunc2, info2 = venv.step(a)
+    assert rew2[0] == 0.0 and not term2[0] and info2["_sea_phases"][0]
+    assert not info2["_sea_phases"][1]
+    assert info2["t"][0] == 0.0 and info2["t"][1] > 0.0
+
+
+def test_vector_bad_input():
+    venv = UAVBuoyVectorEnv(2)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions\[1\] contains NaN"):
+        venv.step(np.array([[0.0, 0.0], [np.nan, 0.0]]))
+    with pytest.raises(ValueError, match="shape"):
+        venv.step(np.zeros((3, 2)))
+    with pytest.raises(ConfigError, match="num_envs"):
+        UAVBuoyVectorEnv(0)
+    with pytest.raises(ConfigError, match="contol_frequency: unknown option"):
+        UAVBuoyVectorEnv(2, contol_frequency=50)
+
+
+def test_threaded_kernel_matches_serial():
+    a = UAVBuoyVectorEnv(8, threads=True)
+    b = UAVBuoyVectorEnv(8, threads=False)
+    oa, _ = a.reset(seed=1)
+    ob, _ = b.reset(seed=1)
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        act = np.clip(rng.normal([-0.45, 0.0], [0.1, 0.2], (8, 2)), -1, 1)
+        ra, rb = a.step(act), b.step(act)
+        for x, y in zip(ra[:4], rb[:4], strict=True):
+            assert np.array_equal(x, y)
+
+
+def test_reference_policies_batched():
+    """The FSVC acting on the batched observations equals the FSVC on each single env."""
+    from agents.policies import FSVCPolicy
+
+    venv = UAVBuoyVectorEnv(3, random_phases=False)
+    pol = FSVCPolicy.for_env(venv)
+    obs, _ = venv.reset(seed=0)
+    state = pol.initial_state(3)
+    singles = [gym.make(ENV_ID, random_phases=False) for _ in range(3)]
+    s_pols = [FSVCPolicy.for_env(e) for e in singles]
+    s_obs = [e.reset(seed=i)[0] for i, e in enumerate(singles)]
+    for p in s_pols:
+        p.reset()
+    for _ in range(100):
+        act, state = pol.predict(obs, state=state)
+        obs = venv.step(act)[0]
+        for i in range(3):
+            a_i, _ = s_pols[i].predict(s_obs[i])
+            assert np.array_equal(a_i, act[i])
+            s_obs[i] = singles[i].step(a_i)[0]
+            assert np.array_equal(s_obs[i], obs[i])
+
+
+def test_sb3_adapter_same_step_reset_and_ppo_smoke():
+    sb3 = pytest.importorskip("stable_baselines3")
+    from agents.vec_env import NativeVecEnv, make_sb3_vec_env
+
+    venv = NativeVecEnv(2, seed=0)
+    obs = venv.reset()
+    assert obs.shape == (2, 30)
+    act = np.array([[-1.0, 0.0], [-0.45, 0.0]])
+    for _ in range(200):
+        obs, rew, done, infos = venv.step(act)
+        if done[0]:
+            break
+    assert done[0] and "terminal_observation" in infos[0]
+    assert infos[0]["TimeLimit.truncated"] is False
+    assert infos[0]["termination_reason"] == "slack_cable"
+    # the returned observation is already the next episode's first one
+    assert obs[0][venv.venv.observation_index["tension"]] != \
+        infos[0]["terminal_observation"][venv.venv.observation_index["tension"]]
+    model = sb3.PPO("MlpPolicy", make_sb3_vec_env("native", 4, seed=0), n_steps=64,
+                    batch_size=64, n_epochs=1, seed=0, verbose=0)
+    model.learn(256)
+    assert model.num_timesteps == 256

@@ -1,0 +1,209 @@
+"""``UAVBuoyVectorEnv``: N copies of ``UAVBuoy-v0`` advanced together in one compiled call.
+
+It runs the same kernels as the single env (:mod:`uavbuoy_gym.envs.core`) on an (N, ...)
+workspace, with per-env wave phases and setpoints drawn from per-env generators, so that env i
+seeded with ``seed + i`` gives exactly what a single env seeded with ``seed + i`` gives, across
+resets. Autoreset follows Gymnasium 1.x's ``NEXT_STEP`` mode: the step after an episode ends
+resets that env (its action is ignored, reward 0, not terminated). Infos are dicts of arrays
+with ``_key`` masks, as ``SyncVectorEnv`` builds them.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from uavbuoy_gym.envs import core
+from uavbuoy_gym.envs.config import EnvConfig, make_config
+from uavbuoy_gym.envs.model import EnvModel
+from uavbuoy_gym.scenario import ConfigError
+
+__all__ = ["UAVBuoyVectorEnv"]
+
+#: from this many envs on, the kernel spreads the envs over threads
+PARALLEL_THRESHOLD = 256
+
+
+class UAVBuoyVectorEnv(VectorEnv):
+    """``num_envs`` UAV-buoy envs in one batched kernel (see the module docstring).
+
+    Takes the options of ``UAVBuoy-v0`` (keywords or ``config=`` file); ``threads=None``
+    chooses serial or multithreaded stepping by ``num_envs``, ``True``/``False`` forces it.
+    ``max_episode_steps`` (what ``gymnasium.make_vec`` passes from the registration) sets the
+    episode length in control steps when it differs from ``episode_duration``'s.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012
+
+    def __init__(self, num_envs: int, config: str | None = None, render_mode: str | None = None,
+                 threads: bool | None = None, max_episode_steps: int | None = None,
+                 **kwargs: Any) -> None:
+        if not isinstance(num_envs, int) or num_envs < 1:
+            raise ConfigError(f"num_envs: must be a positive integer, got {num_envs!r}")
+        if render_mode is not None:
+            raise ConfigError("render_mode: the vector env does not render; use the single env")
+        cfg = make_config(config, **kwargs)
+        model = EnvModel(cfg)
+        if max_episode_steps is not None and max_episode_steps != model.max_steps:
+            if max_episode_steps < 1:
+                raise ConfigError(f"max_episode_steps: must be positive, got {max_episode_steps}")
+            cfg = make_config(config, **{**kwargs,
+                                          "episode_duration": max_episode_steps * model.control_dt})
+            model = EnvModel(cfg)
+        self.config: EnvConfig = cfg
+        self.model = model
+        self.num_envs = num_envs
+        self.render_mode = None
+        self.scenario = model.scenario
+        self.control_dt = model.control_dt
+        self.n_substeps = model.n_substeps
+        self.observation_index = model.observation_index
+        self.observation_scales = model.observation_scales
+        self.single_observation_space = model.observation_space
+        self.single_action_space = model.action_space
+        self.observation_space = batch_space(model.observation_space, num_envs)
+        self.action_space = batch_space(model.action_space, num_envs)
+        self._ws, self._waves, self._obs, self._out, self._act = model.workspace(num_envs)
+        self._rngs: list[np.random.Generator | None] = [None] * num_envs
+        self._autoreset = np.zeros(num_envs, dtype=np.bool_)
+        self._all = np.ones(num_envs, dtype=np.bool_)
+        use_threads = num_envs >= PARALLEL_THRESHOLD if threads is None else threads
+        self._step = core.step_rows_parallel if use_threads else core.step_rows
+        self._reference = None
+        self._ref_state = None
+        if model.residual:
+            from uavbuoy_gym.envs.uavbuoy_env import load_reference_policy
+
+            self._reference = load_reference_policy(cfg.residual_reference, self)
+
+    @property
+    def unwrapped(self) -> UAVBuoyVectorEnv:
+        return self
+
+    # --- episodes ---------------------------------------------------------------------------
+    def _start_episodes(self, rows: np.ndarray, options: dict[str, Any] | None
+                        ) -> list[dict[str, Any]]:
+        episodes = []
+        for i in np.flatnonzero(rows):
+            if self._rngs[i] is None:
+                self._rngs[i], _ = seeding.np_random()
+            sc = self.model.episode_scenario(self._rngs[i], options or {})
+            self.model.write_row(self._ws[i], self._waves[i], sc)
+            episodes.append(self.model.episode_info(sc))
+        core.reset_rows(self._ws, self.model.cfg_vec, self._waves, self._obs, self._out, rows)
+        if self._reference is not None:
+            self._ref_state[rows] = 0.0
+        return episodes
+
+    def _update_reference(self, rows: np.ndarray) -> None:
+        """Reference commands of the envs in ``rows`` for their next step, shown in the
+        observation (an env whose episode just ended keeps its last ones, as the single env)."""
+        idx = np.flatnonzero(rows)
+        if len(idx) == 0:
+            return
+        state = self._ref_state[idx]
+        cmd = self._reference.commands(self._obs[idx], state)
+        self._ref_state[idx] = state
+        lo, hi = self.config.thrust_range
+        self._ws[idx, core.W_REF] = cmd[:, 0]
+        self._ws[idx, core.W_REF + 1] = cmd[:, 1]
+        ix = self.observation_index
+        self._obs[idx, ix["ref_action_0"]] = (cmd[:, 0] - lo) / (hi - lo) * 2.0 - 1.0
+        self._obs[idx, ix["ref_action_1"]] = cmd[:, 1] / self.config.pitch_range
+
+    def reset(self, *, seed: int | list[int | None] | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is None:
+            seeds: list[int | None] = [None] * self.num_envs
+        elif isinstance(seed, int):
+            seeds = [seed + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed: {len(seeds)} seeds for num_envs={self.num_envs}")
+        for i, s in enumerate(seeds):
+            if s is not None or self._rngs[i] is None:
+                self._rngs[i], _ = seeding.np_random(s)
+        if self._reference is not None:
+            self._ref_state = self._reference.initial_state(self.num_envs)
+        episodes = self._start_episodes(self._all, options)
+        if self._reference is not None:
+            self._update_reference(self._all)
+        self._autoreset[:] = False
+        infos = self._infos(self._all, np.zeros(self.num_envs, bool), np.zeros(self.num_envs, bool))
+        self._add_episode_infos(infos, self._all, episodes)
+        return self._obs.copy(), infos
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                                  dict[str, Any]]:
+        try:
+            self._act[:] = actions
+        except (ValueError, TypeError):
+            raise ValueError(f"actions must have shape ({self.num_envs}, 2), got "
+                             f"{np.shape(actions)}") from None
+        stepping = ~self._autoreset
+        resetting = self._autoreset.copy()
+        bad = self._step(self._ws, self.model.cfg_vec, self._waves, self._act, self._obs,
+                         self._out, stepping)
+        if bad >= 0:
+            raise ValueError(f"actions[{bad}] contains NaN or inf: {self._act[bad].tolist()}")
+        episodes = self._start_episodes(resetting, None) if resetting.any() else []
+        terminated = self._out[:, core.O_TERMINATED] > 0.5
+        truncated = self._out[:, core.O_TRUNCATED] > 0.5
+        terminated[resetting] = False
+        truncated[resetting] = False
+        rewards = self._out[:, core.O_REWARD].copy()
+        rewards[resetting] = 0.0
+        if self._reference is not None:
+            self._update_reference(~(terminated | truncated))
+        infos = self._infos(self._all, terminated, truncated)
+        if episodes:
+            self._add_episode_infos(infos, resetting, episodes)
+        self._autoreset = terminated | truncated
+        return self._obs.copy(), rewards, terminated, truncated, infos
+
+    def restart(self, rows: np.ndarray) -> np.ndarray:
+        """Start new episodes now in ``rows`` (bool mask), for same-step autoreset wrappers;
+        returns the observations of all envs."""
+        rows = np.asarray(rows, dtype=np.bool_)
+        if rows.any():
+            self._start_episodes(rows, None)
+            if self._reference is not None:
+                self._update_reference(rows)
+            self._autoreset[rows] = False
+        return self._obs.copy()
+
+    # --- infos -------------------------------------------------------------------------------
+    def _infos(self, rows: np.ndarray, terminated: np.ndarray, truncated: np.ndarray
+               ) -> dict[str, Any]:
+        infos: dict[str, Any] = {}
+        for j, key in enumerate(core.INFO_KEYS):
+            infos[key] = self._out[:, core.O_COST + j].copy()
+            infos[f"_{key}"] = rows.copy()
+        reasons = np.full(self.num_envs, None, dtype=object)
+        for i in np.flatnonzero(terminated):
+            reasons[i] = core.REASONS[int(self._out[i, core.O_REASON])]
+        infos["termination_reason"] = reasons
+        infos["_termination_reason"] = rows.copy()
+        done = terminated | truncated
+        if done.any():
+            n_viol = sum(self._out[:, c] for c in (core.O_N_SLACK, core.O_N_HANG, core.O_N_FLY,
+                                                   core.O_N_UAV))
+            ok = (~terminated & (n_viol == 0)
+                  & (self._out[:, core.O_MEAN_EV] / 100.0 < self.config.success_max_velocity_error))
+            infos["is_success"] = np.where(done, ok, False)
+            infos["_is_success"] = done
+        return infos
+
+    def _add_episode_infos(self, infos: dict[str, Any], rows: np.ndarray,
+                           episodes: list[dict[str, Any]]) -> None:
+        for key in ("sea_phases", "setpoint_times", "setpoint_speeds"):
+            values = np.full(self.num_envs, None, dtype=object)
+            for i, ep in zip(np.flatnonzero(rows), episodes, strict=True):
+                values[i] = ep[key]
+            infos[key] = values
+            infos[f"_{key}"] = rows.copy()
