@@ -74,13 +74,10 @@ def _parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("evaluate", help="policies head to head over scenarios and seeds")
     add_evaluate_arguments(ev)
 
-    try:  # TEMPORARY until agents/training.py lands
-        from agents.training import add_train_arguments
+    from agents.training import add_train_arguments
 
-        tr = sub.add_parser("train", help="train an SB3 agent from a configs/train YAML file")
-        add_train_arguments(tr)
-    except ImportError:
-        pass
+    tr = sub.add_parser("train", help="train an SB3 agent from a configs/train YAML file")
+    add_train_arguments(tr)
     return parser
 
 

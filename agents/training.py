@@ -16,7 +16,8 @@ indexes the file by env id and never sees them):
   is re-seeded), so the curve compares like with like;
 * ``checkpoint_freq`` -- env steps between checkpoints in ``RUN/checkpoints`` (default
   100000; 0: none);
-* ``vec_env`` -- ``dummy`` (default) or ``subproc``;
+* ``vec_env`` -- ``dummy`` (default), ``subproc`` (SB3's wrappers of single envs) or
+  ``native`` (the batched :class:`~uavbuoy_gym.envs.vector_env.UAVBuoyVectorEnv`);
 * ``torch_threads`` -- ``torch.set_num_threads`` (default 1).
 
 Differences from the zoo's reading of the same file, all on the strict side: unknown keys, a
@@ -325,8 +326,8 @@ def load_config(config: str | Path | Mapping[str, Any], *, seed: int | None = No
     seed_ = _int(top["seed"], "seed")
     checkpoint_freq = _int(top["checkpoint_freq"], "checkpoint_freq")
     vec_env = top["vec_env"]
-    if vec_env not in ("dummy", "subproc"):
-        raise ConfigError(f"vec_env: {vec_env!r}; allowed: dummy, subproc")
+    if vec_env not in ("dummy", "subproc", "native"):
+        raise ConfigError(f"vec_env: {vec_env!r}; allowed: dummy, subproc, native")
     torch_threads = _int(top["torch_threads"], "torch_threads", minimum=1)
 
     if "n_timesteps" not in block:
@@ -526,9 +527,16 @@ def _progress_bar_available() -> bool:
     return all(importlib.util.find_spec(m) is not None for m in ("tqdm", "rich"))
 
 
-def _vec_env(n_envs: int, seed: int, env_kwargs: dict[str, Any], subproc: bool) -> Any:
+def _vec_env(n_envs: int, seed: int, env_kwargs: dict[str, Any], subproc: bool,
+             native: bool = False) -> Any:
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    if native:
+        from agents.vec_env import make_sb3_vec_env
+
+        kwargs = {k: v for k, v in env_kwargs.items() if k != "max_episode_steps"}
+        return make_sb3_vec_env("native", n_envs, seed, kwargs)
 
     # a worker process imports the module named before ":" (registering the env) itself
     env_id = f"uavbuoy_gym:{ENV_ID}" if subproc else ENV_ID
@@ -636,7 +644,8 @@ def run(config: str | Path | Mapping[str, Any], out_dir: str | Path | None = Non
     torch.set_num_threads(cfg.torch_threads)
     venv = eval_venv = None
     try:
-        venv = _vec_env(cfg.n_envs, cfg.seed, cfg.env_kwargs, cfg.vec_env == "subproc")
+        venv = _vec_env(cfg.n_envs, cfg.seed, cfg.env_kwargs, cfg.vec_env == "subproc",
+                        cfg.vec_env == "native")
         if cfg.eval_freq > 0:
             eval_venv = _vec_env(1, cfg.eval_seed, cfg.eval_env_kwargs, False)
         model, venv, eval_venv, start = _build_model(cfg, venv, eval_venv, ckpt, vecnorm_path,
