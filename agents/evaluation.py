@@ -19,6 +19,7 @@ import csv
 import json
 import math
 import os
+import re
 import sys
 import tempfile
 from collections.abc import Sequence
@@ -56,15 +57,33 @@ NO_TERMINATION = {"terminate_on_slack": False, "terminate_on_hanging": False,
 
 @dataclass
 class EvalSpec:
-    """What to evaluate."""
+    """What to evaluate.
+
+    A scenario is a name or YAML path, optionally suffixed ``:fixed`` to keep its own wave
+    phases (one episode, whatever the seeds) instead of drawing them from each seed.
+    """
 
     policies: list[str]
     scenarios: list[str]
     seeds: list[int]
-    fixed_phases: bool = False  # use the scenario's phases instead of drawing them
+    fixed_phases: bool = False  # use every scenario's own phases instead of drawing them
     terminate: bool = True  # constraints end episodes (else they are only counted)
     profile: str = "default"
     env_kwargs: dict[str, Any] = field(default_factory=dict)  # for every policy
+
+    def cases(self) -> list[tuple[str, str, bool, list[int]]]:
+        """(label, scenario, fixed phases, seeds) of every scenario entry."""
+        out = []
+        for entry in self.scenarios:
+            name, _, mode = entry.partition(":")
+            if mode not in ("", "fixed", "random"):
+                raise ConfigError(f"scenario {entry!r}: unknown suffix {mode!r}; allowed: "
+                                  ":fixed, :random")
+            fixed = mode == "fixed" or (self.fixed_phases and mode != "random")
+            label = Path(name).stem + (" (fixed phases)" if fixed and not self.fixed_phases
+                                       else "")
+            out.append((label, name, fixed, [self.seeds[0]] if fixed else list(self.seeds)))
+        return out
 
 
 @dataclass
@@ -96,9 +115,9 @@ def _resolve_policies(names: Sequence[str]) -> list[_Policy]:
     return out
 
 
-def _make_env(policy: _Policy, scenario: str, spec: EvalSpec) -> gym.Env:
+def _make_env(policy: _Policy, scenario: str, spec: EvalSpec, fixed: bool) -> gym.Env:
     kwargs: dict[str, Any] = {**spec.env_kwargs, **policy.env_kwargs}
-    kwargs.update(scenario=scenario, profile=spec.profile, random_phases=not spec.fixed_phases)
+    kwargs.update(scenario=scenario, profile=spec.profile, random_phases=not fixed)
     if not spec.terminate:
         kwargs["termination"] = {**kwargs.get("termination", {}), **NO_TERMINATION}
     return gym.make(uavbuoy_gym.ENV_ID, max_episode_steps=-1, **kwargs)
@@ -155,12 +174,13 @@ def evaluate(spec: EvalSpec, progress: bool = False) -> tuple[list[dict[str, Any
     """Run every policy x scenario x seed; returns the episode rows and, per policy and
     scenario, the time series of the first seed."""
     policies = _resolve_policies(spec.policies)
-    for sc in spec.scenarios:  # fail on a bad scenario before any episode
+    cases = spec.cases()
+    for _, sc, _, _ in cases:  # fail on a bad scenario before any episode
         resolve_scenario(make_config(scenario=sc, profile=spec.profile))
     rows, series = [], {}
     for pol in policies:
-        for sc in spec.scenarios:
-            env = _make_env(pol, sc, spec)
+        for sc_name, sc, fixed, seeds in cases:
+            env = _make_env(pol, sc, spec, fixed)
             if pol.agent is not None:
                 try:
                     from agents.artifacts import check_compatible
@@ -171,8 +191,7 @@ def evaluate(spec: EvalSpec, progress: bool = False) -> tuple[list[dict[str, Any
                 predictor: Any = pol.agent
             else:
                 predictor = REFERENCE_POLICIES[pol.name].for_env(env)
-            sc_name = Path(sc).stem
-            for i, seed in enumerate(spec.seeds):
+            for i, seed in enumerate(seeds):
                 row, ts = _episode(env, predictor, seed, record=(i == 0))
                 rows.append({"policy": pol.name, "scenario": sc_name, **row})
                 if i == 0:
@@ -285,7 +304,7 @@ def plot_results(rows: list[dict[str, Any]], series: dict[tuple[str, str], Any],
         axes[0].set_title(f"{sc}, first seed")
         axes[-1].set_xlabel("t (s)")
         fig.tight_layout()
-        p = out / f"timeseries_{sc}.png"
+        p = out / f"timeseries_{re.sub(r'[^A-Za-z0-9]+', '_', sc).strip('_')}.png"
         fig.savefig(p, dpi=100)
         plt.close(fig)
         paths.append(p)
