@@ -11,31 +11,13 @@ the two per-step costs is what to read; the target is at most 1.5 (aim: 1.0).
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import time
 
 import gymnasium as gym
 import numpy as np
+from bench_simulation import machine_description
 
 import uavbuoy_gym
-
-
-def machine() -> str:
-    """CPU model, cores and library versions."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    import numba
-
-    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-            f"numpy {np.__version__}, numba {numba.__version__}, gymnasium {gym.__version__}")
 
 
 def time_steps(env: gym.Env, actions: np.ndarray) -> float:
@@ -77,7 +59,8 @@ def main() -> None:
     parser.add_argument("--profile", default="default", choices=("default", "icra2021"))
     args = parser.parse_args()
     r = run(args.steps, args.rounds, profile=args.profile)
-    print(f"machine: {machine()}")
+    for key, value in machine_description().items():
+        print(f"{key}: {value}")
     print(f"UAVBuoy-v0 ({args.profile} profile, {r['substeps']} physics substeps): "
           f"{r['uavbuoy_s'] * 1e6:.2f} us/step, {1 / r['uavbuoy_s']:.0f} steps/s")
     print(f"CartPole-v1: {r['cartpole_s'] * 1e6:.2f} us/step, {1 / r['cartpole_s']:.0f} steps/s")
