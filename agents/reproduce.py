@@ -77,11 +77,23 @@ def format_table(rows: list[ReproductionRow], profile: str) -> str:
     return "\n".join(lines)
 
 
-def env_rows(policies: tuple[str, ...] = CONTROLLERS) -> list[dict[str, object]]:
+def shipped_agents() -> tuple[str, ...]:
+    """Names of the trained agents shipped in ``agents/pretrained``."""
+    from agents.artifacts import META_FILE, PRETRAINED_DIR
+
+    if not PRETRAINED_DIR.is_dir():
+        return ()
+    return tuple(sorted(p.name for p in PRETRAINED_DIR.iterdir() if (p / META_FILE).is_file()))
+
+
+def env_rows(policies: tuple[str, ...] | None = None) -> list[dict[str, object]]:
     """The paper's cases through the env: ``default`` profile, 50 Hz control, the cases' own
-    wave phases, terminations off so that violations are counted, one episode each."""
+    wave phases, terminations off so that violations are counted, one episode each; the FSVC,
+    the PID and the shipped agents unless ``policies`` says otherwise."""
     from agents.evaluation import EvalSpec, evaluate
 
+    if policies is None:
+        policies = CONTROLLERS + shipped_agents()
     spec = EvalSpec(policies=list(policies), scenarios=[str(CONFIG_DIR / f) for f in
                                                         CASES.values()],
                     seeds=[0], fixed_phases=True, terminate=False)
@@ -99,7 +111,8 @@ def format_env_table(rows: list[dict[str, object]]) -> str:
         "| steps with a violation |",
         "|---|---|---|---|---|---|---|",
     ]
-    for r in sorted(rows, key=lambda r: (str(r["scenario"]), str(r["policy"]) != "pid")):
+    order = {"pid": 0, "fsvc": 1}
+    for r in sorted(rows, key=lambda r: (str(r["scenario"]), order.get(str(r["policy"]), 2))):
         case = names[str(r["scenario"])]
         paper = TABLE_II.get((case, str(r["policy"])), {})
         cells = [

@@ -1,5 +1,7 @@
-# PPO on the residual action: a correction (+-5 N thrust, +-0.1 rad pitch) added to the
-# FSVC reference controller's commands, case C2 of the paper. Observation: 32 entries.
+# PPO on the residual action: a correction (+-15 N thrust, +-0.35 rad pitch) added to the
+# FSVC reference controller's commands, case C2 of the paper with random wave phases.
+# Observation: 32 entries. The shipped agents/pretrained/ppo_residual was trained with
+#   uavbuoy train configs/train/ppo_residual.yaml
 #
 # rl-baselines3-zoo hyperparameter format: the block under the env id is what
 #   python -m rl_zoo3.train --algo ppo --env uavbuoy/UAVBuoy-v0 --gym-packages uavbuoy_gym \
@@ -9,18 +11,18 @@
 # a dot or !!float (YAML reads a bare 3e-4 as text).
 algo: ppo
 seed: 0
-vec_env: dummy
+vec_env: native
 torch_threads: 1
 checkpoint_freq: 100000          # env steps between checkpoints (run/checkpoints/)
 eval:                            # held-out evaluation: its own seed, so other sea phases
   env_kwargs: {scenario: icra2021_c2}   # overrides of the training env_kwargs below
-  eval_freq: 50000               # env steps between evaluations
+  eval_freq: 250000              # env steps between evaluations
   n_eval_episodes: 5
   seed: 12345
 
 uavbuoy/UAVBuoy-v0:
   n_envs: 8
-  n_timesteps: !!float 2e6
+  n_timesteps: !!float 2.5e6
   policy: MlpPolicy
   normalize: "{'norm_obs': True, 'norm_reward': True}"
   n_steps: 512
@@ -31,8 +33,10 @@ uavbuoy/UAVBuoy-v0:
   n_epochs: 10
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.5)"
   env_kwargs:
     scenario: icra2021_c2
     action_mode: residual
-    reward: {velocity_scale: 0.05}
+    residual_thrust_range: 15.0
+    residual_pitch_range: 0.35
+    reward: {velocity_scale: 0.1}
