@@ -309,3 +309,22 @@ def test_render_rgb_array():
     frame = env.render()
     assert frame.shape == (400, 600, 3) and frame.dtype == np.uint8
     assert frame.std() > 10  # a drawn scene, not a blank image
+
+
+def test_irregular_sea_episodes_replay_and_differ():
+    """An irregular scenario draws 32 components per episode from the seed; info replays it."""
+    env = gym.make(ENV_ID, scenario="irregular_c2")
+    obs, info = env.reset(seed=3)
+    comps = np.array(info["sea_components"])
+    assert comps.shape == (32, 4)
+    # equal-energy discretisation: every component carries m0/32 of Hs = 2.155 m
+    m0 = (2.155 / 4) ** 2
+    assert np.sum(comps[:, 0] ** 2 / 2) == pytest.approx(m0 * 0.99, rel=0.01)
+    obs_again, _ = env.reset(seed=3)
+    assert np.array_equal(obs, obs_again)
+    obs_other, info_other = env.reset(seed=4)
+    assert not np.array_equal(np.array(info_other["sea_phases"]), comps[:, 3])
+    replay, _ = env.reset(seed=99, options={"components": info["sea_components"]})
+    assert np.array_equal(obs, replay)
+    with pytest.raises(ValueError, match="31 components given, this env has 32"):
+        env.reset(options={"components": info["sea_components"][:31]})

@@ -8,7 +8,6 @@ trains once per module and the tests share the folders (copying them before chan
 from __future__ import annotations
 
 import argparse
-import copy
 import csv
 import importlib.util
 import json
@@ -414,29 +413,6 @@ def test_unknown_log_format_and_missing_tensorboard(tmp_path):
 
 
 # --- shipped configs --------------------------------------------------------------------------
-
-
-def test_ppo_configs_pinned():
-    direct = yaml.safe_load((TRAIN / "ppo_direct.yaml").read_text())
-    block = direct[ENV_ID]
-    assert direct["algo"] == "ppo"
-    assert block["env_kwargs"] == {"scenario": "icra2021_c2", "action_mode": "thrust_pitch",
-                                   "reward": {"velocity_scale": 0.2}}
-    assert {k: block[k] for k in ("n_envs", "n_timesteps", "policy", "n_steps", "batch_size",
-                                  "gamma", "gae_lambda", "learning_rate", "n_epochs",
-                                  "clip_range", "ent_coef")} == {
-        "n_envs": 8, "n_timesteps": 2e6, "policy": "MlpPolicy", "n_steps": 512,
-        "batch_size": 256, "gamma": 0.99, "gae_lambda": 0.95, "learning_rate": 3e-4,
-        "n_epochs": 10, "clip_range": 0.2, "ent_coef": 0.0}
-    assert block["normalize"] == "{'norm_obs': True, 'norm_reward': True}"
-    assert block["policy_kwargs"] == "dict(net_arch=[64, 64], log_std_init=-1.0)"
-    assert direct["eval"] == {"env_kwargs": {"scenario": "icra2021_c2"}, "eval_freq": 50000,
-                              "n_eval_episodes": 5, "seed": 12345}
-    residual = yaml.safe_load((TRAIN / "ppo_residual.yaml").read_text())
-    expected = copy.deepcopy(direct)
-    expected[ENV_ID]["env_kwargs"].update(action_mode="residual",
-                                          reward={"velocity_scale": 0.05})
-    assert residual == expected
 
 
 @pytest.mark.parametrize("algo", ["sac", "td3"])

@@ -9,6 +9,7 @@ guess and holding the matching thrust.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import re
@@ -18,7 +19,7 @@ from typing import Annotated, Any
 
 import numpy as np
 import yaml
-from pydantic import Field, TypeAdapter, ValidationError, model_validator
+from pydantic import Discriminator, Field, Tag, TypeAdapter, ValidationError, model_validator
 from pydantic.dataclasses import dataclass
 
 from uavbuoy_gym.hydro import immersion, skin_friction_coefficient
@@ -26,6 +27,7 @@ from uavbuoy_gym.layout import pack_plant
 from uavbuoy_gym.params import STRICT, Finite, NonNegative, PlantParams, Positive, profile
 from uavbuoy_gym.sea import WAVE_STOKES, Sea, pack_sea, sea_kinematics
 from uavbuoy_gym.setpoint import SpeedProfile, pack_setpoint
+from uavbuoy_gym.spectra import IrregularSea, synthesize
 
 __all__ = [
     "ConfigError",
@@ -57,6 +59,20 @@ class InitialConditions:
     trim_damping: NonNegative = 4.0  # D in Theta0 (N s/m)
 
 
+def _sea_kind(value: Any) -> str:
+    if isinstance(value, IrregularSea) or (isinstance(value, dict) and "spectrum" in value):
+        return "irregular"
+    return "regular"
+
+
+#: a sea is either regular components (the paper's model) or a spectrum to draw them from
+SeaModel = Annotated[
+    Annotated[Sea, Tag("regular")] | Annotated[IrregularSea, Tag("irregular")],
+    Discriminator(_sea_kind),
+]
+_SEA_TAGS = ("regular", "irregular")
+
+
 @dataclass(frozen=True, config=STRICT)
 class Scenario:
     """One simulation case."""
@@ -65,7 +81,7 @@ class Scenario:
     description: str = ""
     profile: str = "default"  # physics profile the plant came from
     plant: PlantParams = PlantParams()
-    sea: Sea = Sea()
+    sea: SeaModel = Sea()  # regular components, or an IrregularSea drawn per episode
     setpoint: SpeedProfile = SpeedProfile()
     duration: Positive = 60.0  # (s)
     initial: InitialConditions = InitialConditions()
@@ -91,13 +107,39 @@ class Scenario:
 
     # --- derived quantities ----------------------------------------------------------
     @property
+    def irregular(self) -> bool:
+        """Whether the sea is a spectrum that each run draws its components from."""
+        return isinstance(self.sea, IrregularSea)
+
+    @property
+    def n_components(self) -> int:
+        """Wave components of every realisation."""
+        return self.sea.n_components if self.irregular else len(self.sea.components)
+
+    def realize(self, rng: np.random.Generator) -> Scenario:
+        """This scenario with an irregular sea replaced by components drawn from ``rng``
+        (:func:`uavbuoy_gym.spectra.synthesize`); a regular one is returned as it is."""
+        if not self.irregular:
+            return self
+        # a shallow copy with the sea swapped: re-validating the whole scenario is not needed
+        out = copy.copy(self)
+        object.__setattr__(out, "sea", synthesize(self.sea, rng))
+        return out
+
+    def _regular_sea(self) -> Sea:
+        if self.irregular:
+            raise ValueError(f"scenario {self.name!r} has an irregular sea: realize(rng) it first")
+        return self.sea
+
+    @property
     def n_steps(self) -> int:
         """Physics steps in the run."""
         return round(self.duration / self.plant.options.dt)
 
     def packed_sea(self) -> np.ndarray:
         """The sea for the kernels."""
-        return pack_sea(self.sea, self.plant.water.gravity, self.plant.options.stokes_drift_height)
+        return pack_sea(self._regular_sea(), self.plant.water.gravity,
+                        self.plant.options.stokes_drift_height)
 
     def stokes_drift(self) -> np.ndarray:
         """Per-component Stokes drift (m/s)."""
@@ -228,6 +270,9 @@ def _allowed_keys(root: type | None, loc: tuple[Any, ...]) -> list[str]:
             continue
         hints = typing.get_type_hints(cls, include_extras=True)
         cls = _dataclass_in(hints.get(part))
+    if loc and loc[0] == "sea" and len(loc) == 2:
+        return [f.name for f in dataclasses.fields(Sea)] + ["or, for an irregular sea:"] + \
+            [f.name for f in dataclasses.fields(IrregularSea)]
     return [f.name for f in dataclasses.fields(cls)] if cls is not None else []
 
 
@@ -241,7 +286,8 @@ def format_validation_error(
     unknown key the keys allowed there (``root`` is the validated dataclass)."""
     lines = []
     for e in err.errors(include_url=False):
-        parts = tuple(x for x in e["loc"] if not str(x).startswith("function-"))
+        parts = tuple(x for x in e["loc"]
+                      if not str(x).startswith("function-") and x not in _SEA_TAGS)
         loc = ".".join(str(x) for x in parts)
         key = ".".join(x for x in (prefix, loc) if x) or "(top level)"
         msg = e["msg"].removeprefix("Value error, ")

@@ -149,6 +149,7 @@ def simulate(
     law_outputs: tuple[str, ...] = (),
     pitch: PitchLoopGains | None = None,
     duration: float | None = None,
+    seed: int = 0,
 ) -> Trace:
     """Run ``scenario`` in closed loop with a compiled outer-loop ``law`` at the physics step.
 
@@ -159,7 +160,9 @@ def simulate(
         law_outputs: names for the diagnostics the law writes in ``out[2:]``.
         pitch: inner pitch-loop gains (default: the authors').
         duration: override of the scenario's duration (s).
+        seed: draws the components of an irregular sea.
     """
+    scenario = scenario.realize(np.random.default_rng(seed))
     p = scenario.plant
     dt = p.options.dt
     n_steps = scenario.n_steps if duration is None else round(duration / dt)

@@ -17,6 +17,7 @@ from uavbuoy_gym.envs.observation import observation_entries
 from uavbuoy_gym.layout import N_STATE, pack_plant
 from uavbuoy_gym.plant import initial_state
 from uavbuoy_gym.scenario import ConfigError, Scenario
+from uavbuoy_gym.sea import Sea, WaveComponent
 from uavbuoy_gym.setpoint import SpeedProfile
 
 __all__ = ["EnvModel"]
@@ -98,7 +99,7 @@ class EnvModel:
         """Arrays for ``n`` envs: workspace, waves, observations, outputs, actions."""
         return (
             np.zeros((n, core.workspace_width(self.n_seg))),
-            np.zeros((n, len(self.scenario.sea.components), 6)),
+            np.zeros((n, self.scenario.n_components, 6)),
             np.zeros((n, self.n_obs)),
             np.zeros((n, core.N_OUT)),
             np.zeros((n, 2)),
@@ -119,44 +120,71 @@ class EnvModel:
                             self.scenario.setpoint.filter_time_constant)
 
     def episode_scenario(self, rng: np.random.Generator, options: dict[str, Any]) -> Scenario:
-        """The scenario of one episode: phases and setpoint drawn from ``rng`` or given."""
-        unknown = set(options) - {"phases", "setpoint"}
+        """The scenario of one episode: sea and setpoint drawn from ``rng``, or given.
+
+        ``options`` may hold ``components`` (rows of amplitude m, period s, direction, phase
+        rad: an exact replay of any sea), ``phases`` (rad; exact for regular seas and
+        equal-energy irregular ones) and ``setpoint`` (``times``, ``speeds``).
+        """
+        unknown = set(options) - {"phases", "setpoint", "components"}
         if unknown:
             raise ValueError(f"reset options: unknown key {sorted(unknown)[0]!r}; allowed: "
-                             "phases, setpoint")
-        sea = self.scenario.sea
-        n = len(sea.components)
-        if "phases" in options:
-            phases = np.asarray(options["phases"], dtype=float)
-            if phases.shape != (n,) or not np.all(np.isfinite(phases)):
-                raise ValueError(f"reset options: phases must be {n} finite numbers (rad), "
-                                 f"got {options['phases']!r}")
-        elif self.config.random_phases:
-            phases = rng.uniform(-np.pi, np.pi, n)
+                             "components, phases, setpoint")
+        base = self.scenario
+        n = base.n_components
+        if "components" in options:
+            sea = self._given_sea(options["components"], n)
+            sea = Sea(sea.components, base.sea.current_tidal, base.sea.current_wind)
         else:
-            phases = np.array([c.phase for c in sea.components])
+            if base.irregular:
+                # a fixed realisation when phases are not drawn, so that replays are possible
+                realized = base.realize(rng if self.config.random_phases and
+                                        "phases" not in options else np.random.default_rng(0))
+                sea = realized.sea
+            else:
+                sea = base.sea
+            if "phases" in options:
+                phases = np.asarray(options["phases"], dtype=float)
+                if phases.shape != (n,) or not np.all(np.isfinite(phases)):
+                    raise ValueError(f"reset options: phases must be {n} finite numbers (rad), "
+                                     f"got {options['phases']!r}")
+                sea = sea.with_phases(phases)
+            elif self.config.random_phases and not base.irregular and n:
+                sea = sea.with_phases(rng.uniform(-np.pi, np.pi, n))
         if "setpoint" in options:
             sp = options["setpoint"]
             try:
                 profile = SpeedProfile(tuple(sp["times"]), tuple(sp["speeds"]),
                                        sp.get("filter_time_constant",
-                                              self.scenario.setpoint.filter_time_constant))
+                                              base.setpoint.filter_time_constant))
             except (KeyError, TypeError, ValueError) as exc:
                 raise ValueError(f"reset options: setpoint needs times and speeds ({exc})") \
                     from None
         elif self.config.setpoint == "random":
             profile = self.draw_setpoint(rng)
         else:
-            profile = self.scenario.setpoint
+            profile = base.setpoint
         if len(profile.times) > self.n_seg:
             raise ValueError(f"reset options: setpoint has {len(profile.times)} segments, at "
                              f"most {self.n_seg} fit this env")
         # a shallow copy with two fields swapped: both were validated on their own, and
         # re-validating the whole scenario at every reset would cost more than the episode start
-        episode = copy.copy(self.scenario)
-        object.__setattr__(episode, "sea", sea.with_phases(phases) if n else sea)
+        episode = copy.copy(base)
+        object.__setattr__(episode, "sea", sea)
         object.__setattr__(episode, "setpoint", profile)
         return episode
+
+    @staticmethod
+    def _given_sea(rows: Any, n: int) -> Sea:
+        try:
+            comps = tuple(WaveComponent(float(a), float(t), int(d), float(p))
+                          for a, t, d, p in rows)
+        except (TypeError, ValueError) as exc:
+            raise ValueError("reset options: components must be rows of (amplitude m, period s, "
+                             f"direction +-1, phase rad): {exc}") from None
+        if len(comps) != n:
+            raise ValueError(f"reset options: {len(comps)} components given, this env has {n}")
+        return Sea(comps)
 
     def write_row(self, row: np.ndarray, waves: np.ndarray, sc: Scenario) -> None:
         """Initial state, setpoint, current and waves of episode ``sc`` into one row."""
@@ -180,6 +208,8 @@ class EnvModel:
         """What an episode drew, for replay through ``reset(options=...)``."""
         return {
             "sea_phases": [c.phase for c in sc.sea.components],
+            "sea_components": [[c.amplitude, c.period, c.direction, c.phase]
+                               for c in sc.sea.components],
             "setpoint_times": list(sc.setpoint.times),
             "setpoint_speeds": list(sc.setpoint.speeds),
         }

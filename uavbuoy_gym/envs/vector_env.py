@@ -201,7 +201,7 @@ class UAVBuoyVectorEnv(VectorEnv):
 
     def _add_episode_infos(self, infos: dict[str, Any], rows: np.ndarray,
                            episodes: list[dict[str, Any]]) -> None:
-        for key in ("sea_phases", "setpoint_times", "setpoint_speeds"):
+        for key in ("sea_phases", "sea_components", "setpoint_times", "setpoint_speeds"):
             values = np.full(self.num_envs, None, dtype=object)
             for i, ep in zip(np.flatnonzero(rows), episodes, strict=True):
                 values[i] = ep[key]
