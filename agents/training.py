@@ -647,7 +647,9 @@ def run(config: str | Path | Mapping[str, Any], out_dir: str | Path | None = Non
         venv = _vec_env(cfg.n_envs, cfg.seed, cfg.env_kwargs, cfg.vec_env == "subproc",
                         cfg.vec_env == "native")
         if cfg.eval_freq > 0:
-            eval_venv = _vec_env(1, cfg.eval_seed, cfg.eval_env_kwargs, False)
+            # the same wrapper stack as training, so that sync_envs_normalization finds it
+            eval_venv = _vec_env(1, cfg.eval_seed, cfg.eval_env_kwargs, False,
+                                 cfg.vec_env == "native")
         model, venv, eval_venv, start = _build_model(cfg, venv, eval_venv, ckpt, vecnorm_path,
                                                      replay_path, verbose)
         if start >= cfg.n_timesteps:

@@ -531,3 +531,16 @@ def test_rl_zoo3_trains_from_the_same_file(tmp_path):
     run_dir = tmp_path / "ppo" / "uavbuoy-UAVBuoy-v0_1"
     assert (run_dir / "uavbuoy-UAVBuoy-v0.zip").is_file()
     assert (run_dir / "uavbuoy-UAVBuoy-v0" / "vecnormalize.pkl").is_file()
+
+
+def test_native_vec_env_trains_with_evaluation(tmp_path):
+    """vec_env: native -- the batched env, with the held-out evaluation wrapped alike (the
+    evaluation syncs its normalisation with training's, which needs the same wrapper stack)."""
+    cfg = _smoke_dict("ppo")
+    cfg["vec_env"] = "native"
+    path = tmp_path / "native.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    out = training.run(path, tmp_path / "run", progress_bar=False)
+    evals = np.load(out / "evaluations.npz")
+    assert list(evals["timesteps"]) == [256, 512]
+    assert json.loads((out / "meta.json").read_text())["n_timesteps"] == 512

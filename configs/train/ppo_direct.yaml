@@ -1,5 +1,7 @@
 # PPO on the direct thrust/pitch action (a[0] -> thrust, a[1] -> pitch command tracked by the
-# paper's inner pitch loop), case C2 of the paper.
+# paper's inner pitch loop), case C2 of the paper with random wave phases. The shipped
+# agents/pretrained/ppo_direct was trained with
+#   uavbuoy train configs/train/ppo_direct.yaml
 #
 # rl-baselines3-zoo hyperparameter format: the block under the env id is what
 #   python -m rl_zoo3.train --algo ppo --env uavbuoy/UAVBuoy-v0 --gym-packages uavbuoy_gym \
@@ -9,18 +11,18 @@
 # a dot or !!float (YAML reads a bare 3e-4 as text).
 algo: ppo
 seed: 0
-vec_env: dummy
+vec_env: native
 torch_threads: 1
 checkpoint_freq: 100000          # env steps between checkpoints (run/checkpoints/)
 eval:                            # held-out evaluation: its own seed, so other sea phases
   env_kwargs: {scenario: icra2021_c2}   # overrides of the training env_kwargs below
-  eval_freq: 50000               # env steps between evaluations
+  eval_freq: 250000              # env steps between evaluations
   n_eval_episodes: 5
   seed: 12345
 
 uavbuoy/UAVBuoy-v0:
   n_envs: 8
-  n_timesteps: !!float 2e6
+  n_timesteps: !!float 3e6
   policy: MlpPolicy
   normalize: "{'norm_obs': True, 'norm_reward': True}"
   n_steps: 512
@@ -35,4 +37,4 @@ uavbuoy/UAVBuoy-v0:
   env_kwargs:
     scenario: icra2021_c2
     action_mode: thrust_pitch
-    reward: {velocity_scale: 0.2}
+    reward: {velocity_scale: 0.4, altitude_scale: 1.0}
