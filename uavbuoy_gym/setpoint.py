@@ -68,8 +68,9 @@ def setpoint_value(t: float, steps: np.ndarray, offset: float, tau: float) -> fl
     v = offset
     for i in range(steps.shape[0]):
         r = (t - steps[i, 0]) / tau
-        if r > 0.0:
-            v += steps[i, 1] * (1.0 - (1.0 + r) * math.exp(-r))
+        if r <= 0.0:
+            break  # the switch times increase: the later ones have not happened yet
+        v += steps[i, 1] * (1.0 - (1.0 + r) * math.exp(-r))
     return v
 
 
@@ -79,6 +80,7 @@ def setpoint_rate(t: float, steps: np.ndarray, tau: float) -> float:
     v = 0.0
     for i in range(steps.shape[0]):
         r = (t - steps[i, 0]) / tau
-        if r > 0.0:
-            v += steps[i, 1] * r * math.exp(-r) / tau
+        if r <= 0.0:
+            break
+        v += steps[i, 1] * r * math.exp(-r) / tau
     return v
