@@ -36,6 +36,7 @@ from agents.artifacts import AgentError, LoadedAgent, load_agent, resolve_agent
 from agents.policies import FSVCPolicy, PIDPolicy
 from uavbuoy_gym.energy import ThrustProportionalPower
 from uavbuoy_gym.envs.config import make_config, resolve_scenario
+from uavbuoy_gym.feasibility import feasible_speed_range
 from uavbuoy_gym.scenario import ConfigError
 
 __all__ = ["EPISODE_COLUMNS", "EvalSpec", "evaluate", "run"]
@@ -49,7 +50,7 @@ EPISODE_COLUMNS = (
     "policy", "scenario", "seed", "phases", "mean_abs_eV_cm_s", "mean_abs_ez_cm", "energy_kJ",
     "min_tension_N", "min_immersion", "n_violations", "n_slack_cable", "n_buoy_hanging",
     "n_fly_over", "n_uav_water_contact", "termination_reason", "success", "return",
-    "duration_s",
+    "duration_s", "feasible", "v_min", "v_max",
 )
 NO_TERMINATION = {"terminate_on_slack": False, "terminate_on_hanging": False,
                   "terminate_on_fly_over": False, "terminate_on_uav_water": False}
@@ -123,10 +124,28 @@ def _make_env(policy: _Policy, scenario: str, spec: EvalSpec, fixed: bool) -> gy
     return gym.make(uavbuoy_gym.ENV_ID, max_episode_steps=-1, **kwargs)
 
 
+def _predictor(policy: _Policy, env: gym.Env) -> Any:
+    """The predictor of ``policy`` in ``env``: the agent (checked against the env's spaces) or
+    a fresh reference controller for the env."""
+    if policy.agent is not None:
+        try:
+            from agents.artifacts import check_compatible
+
+            check_compatible(policy.agent.meta, env, policy.agent.folder)
+        except AgentError as exc:
+            raise ConfigError(str(exc)) from None
+        return policy.agent
+    return REFERENCE_POLICIES[policy.name].for_env(env)
+
+
 def _episode(env: gym.Env, policy: Any, seed: int, record: bool) -> tuple[dict[str, Any],
                                                                          dict[str, np.ndarray]]:
     obs, info = env.reset(seed=seed)
     phases = info["sea_phases"]
+    v_min, v_max = feasible_speed_range(env.unwrapped.scenario,
+                                        env.unwrapped.config.termination.tension_floor)
+    # the setpoint's targets must lie in the sea state's feasible range (flagged, not enforced)
+    feasible = all(v_min <= v <= v_max for v in info["setpoint_speeds"])
     state = None
     start = np.ones(1, dtype=bool)
     total = 0.0
@@ -165,6 +184,9 @@ def _episode(env: gym.Env, policy: Any, seed: int, record: bool) -> tuple[dict[s
         "success": bool(info.get("is_success", False)),
         "return": total,
         "duration_s": info["t"],
+        "feasible": feasible,
+        "v_min": v_min,
+        "v_max": v_max,
     }
     return row, {k: np.asarray(v) for k, v in series.items()}
 
@@ -181,16 +203,7 @@ def evaluate(spec: EvalSpec, progress: bool = False) -> tuple[list[dict[str, Any
     for pol in policies:
         for sc_name, sc, fixed, seeds in cases:
             env = _make_env(pol, sc, spec, fixed)
-            if pol.agent is not None:
-                try:
-                    from agents.artifacts import check_compatible
-
-                    check_compatible(pol.agent.meta, env, pol.agent.folder)
-                except AgentError as exc:
-                    raise ConfigError(str(exc)) from None
-                predictor: Any = pol.agent
-            else:
-                predictor = REFERENCE_POLICIES[pol.name].for_env(env)
+            predictor = _predictor(pol, env)
             for i, seed in enumerate(seeds):
                 row, ts = _episode(env, predictor, seed, record=(i == 0))
                 rows.append({"policy": pol.name, "scenario": sc_name, **row})

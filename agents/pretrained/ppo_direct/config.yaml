@@ -1,0 +1,34 @@
+# resolved by uavbuoy train from configs/train/ppo_direct.yaml; runs as it is with
+# uavbuoy train runs/ppo_direct/config.yaml
+algo: ppo
+seed: 0
+checkpoint_freq: 100000
+vec_env: native
+torch_threads: 1
+eval:
+  env_kwargs:
+    scenario: icra2021_c2
+  eval_freq: 250000
+  n_eval_episodes: 5
+  seed: 12345
+  deterministic: true
+uavbuoy/UAVBuoy-v0:
+  n_envs: 8
+  n_timesteps: 3000000
+  policy: MlpPolicy
+  normalize: '{''norm_obs'': True, ''norm_reward'': True}'
+  n_steps: 512
+  batch_size: 256
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 0.0003
+  n_epochs: 10
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.0)
+  env_kwargs:
+    scenario: icra2021_c2
+    action_mode: thrust_pitch
+    reward:
+      velocity_scale: 0.4
+      altitude_scale: 1.0

@@ -1,0 +1,35 @@
+# resolved by uavbuoy train from configs/train/ppo_residual.yaml; runs as it is with
+# uavbuoy train runs/ppo_residual/config.yaml
+algo: ppo
+seed: 0
+checkpoint_freq: 100000
+vec_env: native
+torch_threads: 1
+eval:
+  env_kwargs:
+    scenario: icra2021_c2
+  eval_freq: 250000
+  n_eval_episodes: 5
+  seed: 12345
+  deterministic: true
+uavbuoy/UAVBuoy-v0:
+  n_envs: 8
+  n_timesteps: 2500000
+  policy: MlpPolicy
+  normalize: '{''norm_obs'': True, ''norm_reward'': True}'
+  n_steps: 512
+  batch_size: 256
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 0.0003
+  n_epochs: 10
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.5)
+  env_kwargs:
+    scenario: icra2021_c2
+    action_mode: residual
+    residual_thrust_range: 15.0
+    residual_pitch_range: 0.35
+    reward:
+      velocity_scale: 0.1
