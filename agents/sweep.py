@@ -134,6 +134,11 @@ PROVENANCE_COLUMNS = ("error", "cell", "config_hash", "uavbuoy_gym_version", "gi
 _NON_METRICS = ("policy", "scenario", "seed", "phases", "termination_reason")
 _RATES = ("violation_rate", "success_rate")
 _DEFAULT_HEATMAP_METRICS = ("mean_abs_eV_cm_s", "violation_rate")
+_LABELS = {"mean_abs_eV_cm_s": "mean |e_V| (cm/s)", "mean_abs_ez_cm": "mean |e_z| (cm)",
+           "energy_kJ": "energy (kJ)", "violation_rate": "episodes with a violation (-)",
+           "success_rate": "success rate (-)", "sea_state": "WMO sea state",
+           "target_speed": "target speed (m/s)", "current": "tidal current (m/s)",
+           "hs": "H_s (m)", "tp": "T_p (s)", "direction": "direction (+1 following, -1 head)"}
 SWEEP_FILE = "sweep.json"
 
 
@@ -1321,9 +1326,9 @@ def _heatmaps(sweep: Sweep, rows: list[dict[str, Any]], out: Path) -> list[Path]
                             else "black")
             ax.set_xticks(range(len(xs)), [_fmt(x) for x in xs])
             ax.set_yticks(range(len(ys)), [_fmt(y) for y in ys])
-            ax.set_xlabel(sweep.heatmap_x or "")
-            ax.set_ylabel(sweep.heatmap_y or "")
-            title = f"{pol.label}: {metric}"
+            ax.set_xlabel(_LABELS.get(sweep.heatmap_x or "", sweep.heatmap_x or ""))
+            ax.set_ylabel(_LABELS.get(sweep.heatmap_y or "", sweep.heatmap_y or ""))
+            title = f"{pol.label}: {_LABELS.get(metric, metric)}"
             if others:
                 title += f" (mean over {', '.join(others)})"
             ax.set_title(title, fontsize=9)

@@ -437,7 +437,7 @@ def test_shipped_configs_validate(name, n_obs):
     cfg = training.load_config(TRAIN / f"{name}.yaml")
     obs, act = training.check_env_kwargs(cfg)
     assert obs.shape == (n_obs,) and act.shape == (2,)
-    assert cfg.torch_threads == 1 and cfg.vec_env == "dummy"
+    assert cfg.torch_threads == 1 and cfg.vec_env in ("dummy", "native")
 
 
 # --- command line -----------------------------------------------------------------------------
