@@ -70,7 +70,6 @@ import math
 import multiprocessing
 import os
 import re
-import shutil
 import sys
 import tempfile
 import threading
@@ -439,6 +438,19 @@ def _build_cell(where: str, cell_id: str, params: dict[str, Any], scen_values: d
     return Cell(cell_id, params, _plain(m), profile, terminate, kwargs)
 
 
+def _axis_of(key: str, axes: list[str]) -> str | None:
+    """The grid axis that sets a scenario or env key, if it is swept."""
+    if key.startswith("setpoint"):
+        candidates = ["target_speed"]
+    elif key.startswith("sea."):
+        sub = key[4:].partition(".")[0]
+        candidates = {"hs": ["hs", "sea_state"], "tp": ["tp", "sea_state"],
+                      "components": ["direction"], "current_tidal": ["current"]}.get(sub, [sub])
+    else:
+        candidates = [f"env.{key}", *(a for a in axes if a.startswith(f"env.{key}."))]
+    return next((a for a in candidates if a in axes), None)
+
+
 def _file_digest(folder: Path) -> str:
     h = hashlib.sha256()
     for name in sorted(os.listdir(folder)):
@@ -613,14 +625,24 @@ def load_sweep(path: str | Path, policies: Sequence[str] | None = None,
 
     # each axis value on its own first (the others at their first value), so that a bad value
     # is named by its axis; then every combination
+    # the first cell, then each other axis value with the other axes at their first value, so
+    # that a bad value is named by its axis; then every combination
+    width = max(4, len(str(math.prod(len(v) for v in axis_values.values()) - 1)))
     first = {a: v[0] for a, v in axis_values.items()}
+    label = ", ".join(f"{k}={v}" for k, v in first.items()) or "(no axes)"
+    where = f"{source}: cell c{0:0{width}d} ({label})"
+    try:
+        cell_of("check", first, where)
+    except ConfigError as exc:
+        detail = str(exc).removeprefix(f"{where}: ")
+        axis = _axis_of(detail.split(":", 1)[0], axes)
+        if axis is None:
+            raise
+        raise _error(source, f"grid.{axis}.0 = {first[axis]!r}: {detail}") from None
     for axis in axes:
-        for i, v in enumerate(axis_values[axis]):
-            if i == 0 and axis != axes[0]:
-                continue
+        for i, v in enumerate(axis_values[axis][1:], 1):
             cell_of("check", {**first, axis: v}, f"{source}: grid.{axis}.{i} = {v!r}")
     combos = list(itertools.product(*(axis_values[a] for a in axes)))
-    width = max(4, len(str(len(combos) - 1)))
     cells = [cell_of(f"c{i:0{width}d}", dict(zip(axes, combo, strict=True)))
              for i, combo in enumerate(combos)]
 
@@ -669,7 +691,9 @@ def _check_envs(source: str, cells: list[Cell], refs: list[PolicyRef],
             try:
                 env = _make_env(loaded[ref.label], base_path, spec, fixed_phases)
             except ConfigError as exc:
-                raise _error(source, f"cell {cell.id} ({cell.label}): {exc}") from None
+                axis = _axis_of(str(exc).split(":", 1)[0], list(cell.params))
+                where = f"grid.{axis} = {cell.params[axis]!r}: " if axis else "env."
+                raise _error(source, f"{where}{exc}") from None
             try:
                 _predictor(loaded[ref.label], env)
             except (ConfigError, ValueError) as exc:
@@ -730,7 +754,8 @@ def _heatmap_spec(source: str, raw: Any, axes: list[str],
 class _Task:
     key: str
     cell_id: str
-    scenario_text: str
+    scenario_path: str  # DIR/cells/<cell>.yaml
+    scenario_text: str  # its content, for a process that cannot read that file
     policy_label: str
     policy_ref: str
     policy_files: str | None
@@ -743,7 +768,6 @@ class _Task:
 
 
 _POLICIES: dict[str, _Policy] = {}
-_TMP_DIR: list[str] = []
 
 
 def _init_worker(parent: int) -> None:
@@ -778,15 +802,16 @@ def _policy(ref: str, files: str | None, label: str) -> _Policy:
 
 
 def _scenario_file(task: _Task) -> str:
-    """The cell's scenario, written where this process can read it (a Ray node need not see
-    the sweep folder)."""
-    if not _TMP_DIR:
-        _TMP_DIR.append(tempfile.mkdtemp(prefix="uavbuoy-sweep-"))
-        import atexit
-
-        atexit.register(shutil.rmtree, _TMP_DIR[0], True)
-    digest = hashlib.sha1(task.scenario_text.encode()).hexdigest()[:12]
-    path = Path(_TMP_DIR[0]) / f"{task.cell_id}-{digest}.yaml"
+    """The cell's scenario file: the sweep folder's copy, or (on a Ray node that does not see
+    that folder) one written under the temporary directory, named by its content."""
+    try:
+        if Path(task.scenario_path).read_text() == task.scenario_text:
+            return task.scenario_path
+    except OSError:
+        pass
+    folder = Path(tempfile.gettempdir()) / f"uavbuoy-sweep-cells-{os.getuid()}"
+    folder.mkdir(exist_ok=True)
+    path = folder / f"{hashlib.sha256(task.scenario_text.encode()).hexdigest()[:20]}.yaml"
     if not path.is_file():
         _write_atomic(path, task.scenario_text)
     return str(path)
@@ -1159,7 +1184,8 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
                   f"policies = {len(units)} units ({sweep.n_episodes} episodes of "
                   f"{sweep.duration:g} s); {len(units) - len(todo)} journaled, {len(todo)} to "
                   f"run on {where}", file=sys.stderr)
-        tasks = [_Task(u.key, u.cell.id, u.cell.scenario_yaml(), u.policy.label, u.policy.ref,
+        tasks = [_Task(u.key, u.cell.id, str((cells_dir / f"{u.cell.id}.yaml").resolve()),
+                       u.cell.scenario_yaml(), u.policy.label, u.policy.ref,
                        u.policy.files, tuple(sweep.seeds), sweep.fixed_phases, u.cell.terminate,
                        u.cell.profile, u.cell.env_kwargs,
                        str(markers) if backend == "local" else None) for u in todo]

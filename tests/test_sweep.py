@@ -87,7 +87,8 @@ def test_grid_expansion():
     assert [c.id for c in sweep.cells] == ["c0000", "c0001", "c0002", "c0003"]
     assert len(sweep.units()) == 8 and sweep.n_episodes == 16 and sweep.seeds == [0, 1]
     sc = sweep.cells[2].scenario
-    assert sc["sea"]["hs"] == SEA_STATES[3].hs_nominal and sc["sea"]["tp"] == SEA_STATES[3].tp_nominal
+    assert (sc["sea"]["hs"], sc["sea"]["tp"]) == (SEA_STATES[3].hs_nominal,
+                                                  SEA_STATES[3].tp_nominal)
     assert sc["sea"]["spectrum"] == "jonswap" and sc["sea"]["n_components"] == 8
     assert sc["setpoint"]["times"] == [0.0] and sc["setpoint"]["speeds"] == [3.0]
     assert sc["duration"] == 3.0
@@ -328,7 +329,8 @@ def test_failing_unit_is_recorded(smoke_run, tmp_path, monkeypatch, capsys):
     assert bad[0]["error"] == "RuntimeError: injected failure" and bad[0]["mean_abs_eV_cm_s"] == ""
     assert len(rows) == 16
     summary = {(r["cell"], r["policy"]): r for r in _read(out / "summary.csv")}
-    assert summary[("c0001", "pid")]["errors"] == "2" and summary[("c0001", "pid")]["episodes"] == "0"
+    failed = summary[("c0001", "pid")]
+    assert (failed["errors"], failed["episodes"]) == ("2", "0")
     entry = json.loads((out / "journal" / "c0001__pid.json").read_text())
     assert "injected failure" in entry["traceback"]
     # fixed, --retry-failed reruns just that unit
@@ -380,7 +382,7 @@ BAD = {
     "bad env value": ({"grid": {"env": {"control_frequency": [50, -5]}}},
                       "grid.env.control_frequency.1 = -5: control_frequency"),
     "physics rate": ({"env": {"control_frequency": 30}},
-                     "control_frequency: 30 Hz is not the physics rate"),
+                     "env.control_frequency: 30.0 Hz is not the physics rate"),
     "reserved env option": ({"env": {"episode_duration": 5}},
                             "env.episode_duration: set by the sweep (use duration)"),
     "bad heatmap metric": ({"heatmap": {"metrics": ["speed"]}},
@@ -424,7 +426,6 @@ def test_dry_run_writes_nothing(tmp_path, capsys):
 
 # --- Ray ------------------------------------------------------------------------------------
 
-@pytest.mark.slow
 def test_ray_backend(smoke_run, tmp_path):
     ray = pytest.importorskip("ray", reason="ray is not installed (pip install 'ray[default]')")
     _, ref, _ = smoke_run

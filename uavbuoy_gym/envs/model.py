@@ -14,6 +14,7 @@ from uavbuoy_gym.attitude import PitchLoopGains
 from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import EnvConfig, resolve_scenario
 from uavbuoy_gym.envs.observation import observation_entries
+from uavbuoy_gym.feasibility import feasible_speed_range
 from uavbuoy_gym.layout import N_STATE, pack_plant
 from uavbuoy_gym.plant import initial_state
 from uavbuoy_gym.scenario import ConfigError, Scenario
@@ -53,6 +54,20 @@ class EnvModel:
         self.n_seg = max(len(self.scenario.setpoint.times), seg_cap + 1)
         self.cfg_vec = self._pack_config()
         self.cfg_vec[core.E_NSEG] = self.n_seg
+        self.random_speed_range = self._random_speed_range()
+
+    def _random_speed_range(self) -> tuple[float, float]:
+        """``random_setpoint.speed_range`` cut to the speeds the sea state allows with the
+        configured tension floor (:func:`uavbuoy_gym.feasibility.feasible_speed_range`)."""
+        lo, hi = self.config.random_setpoint.speed_range
+        v_min, v_max = feasible_speed_range(self.scenario, self.config.termination.tension_floor)
+        a, b = max(lo, v_min), min(hi, v_max)
+        if self.config.setpoint == "random" and a > b:
+            raise ConfigError(
+                f"random_setpoint.speed_range: ({lo}, {hi}) m/s lies outside the feasible range "
+                f"{v_min:.2f}-{v_max:.2f} m/s of scenario {self.scenario.name!r}"
+            )
+        return a, b
 
     def _pack_config(self) -> np.ndarray:
         cfg = self.config
@@ -107,11 +122,13 @@ class EnvModel:
 
     # --- episodes ------------------------------------------------------------------------
     def draw_setpoint(self, rng: np.random.Generator) -> SpeedProfile:
-        """A random piecewise-constant profile covering the episode."""
+        """A random piecewise-constant profile covering the episode, its speeds drawn from
+        ``random_setpoint.speed_range`` within the sea state's feasible range."""
         rs = self.config.random_setpoint
+        lo, hi = self.random_speed_range
         times, speeds = [0.0], []
         while True:
-            speeds.append(float(rng.uniform(*rs.speed_range)))
+            speeds.append(float(rng.uniform(lo, hi)))
             nxt = times[-1] + float(rng.uniform(*rs.segment_duration_range))
             if nxt >= self.episode_duration:
                 break
