@@ -623,8 +623,6 @@ def load_sweep(path: str | Path, policies: Sequence[str] | None = None,
         label = ", ".join(f"{k}={v}" for k, v in combo.items()) or "(no axes)"
         return build(where or f"{source}: cell {cell_id} ({label})", cell_id, combo, scen, env)
 
-    # each axis value on its own first (the others at their first value), so that a bad value
-    # is named by its axis; then every combination
     # the first cell, then each other axis value with the other axes at their first value, so
     # that a bad value is named by its axis; then every combination
     width = max(4, len(str(math.prod(len(v) for v in axis_values.values()) - 1)))

@@ -7,7 +7,11 @@ package and loading the numba cache), the journal and the outputs are inside the
 worker runs in this process (no pool), which is what ``--workers 1`` does. The "steady" rate
 leaves the start out: units between the first and the last journal write.
 
-    python benchmarks/bench_sweep.py [--duration 10] [--seeds 2] [--rounds 2] [--no-ray]
+    python benchmarks/bench_sweep.py [--duration 30] [--seeds 2] [--speeds 2 3 4 5 6]
+                                     [--rounds 2] [--no-ray]
+
+The default is FSVC and PID over sea states 0-5 x 5 speeds: 60 units, 120 episodes of 30 s,
+about 12 s of work for one core; the whole script takes about a minute on 2 idle cores.
 """
 
 from __future__ import annotations
@@ -54,9 +58,9 @@ def time_run(sweep: Sweep, out: Path, **kwargs: Any) -> dict[str, float]:
 def main() -> None:
     """Print the measurements."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=10.0, help="episode length (s)")
+    parser.add_argument("--duration", type=float, default=30.0, help="episode length (s)")
     parser.add_argument("--seeds", type=int, default=2)
-    parser.add_argument("--speeds", type=float, nargs="+", default=[3.0, 5.0])
+    parser.add_argument("--speeds", type=float, nargs="+", default=[2.0, 3.0, 4.0, 5.0, 6.0])
     parser.add_argument("--rounds", type=int, default=2, help="best of this many runs")
     parser.add_argument("--no-ray", action="store_true", help="skip the Ray backend")
     args = parser.parse_args()
