@@ -137,7 +137,6 @@ def test_replay_from_info():
     assert all(3.0 <= v <= 6.0 for v in speeds) and info["setpoint_times"][0] == 0.0
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("controller", ["fsvc", "pid"])
 def test_env_reproduces_core_run(controller):
     """icra2021 profile, control step = physics step: the env under the policy gives the core
@@ -161,7 +160,6 @@ def test_env_reproduces_core_run(controller):
     assert infos[-1]["mean_abs_eV_cm_s"] == pytest.approx(paper, abs=1e-3)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("case", ["icra2021_c1", "icra2021_c2"])
 def test_fsvc_default_profile_50hz_runs_without_terminating(case):
     """Default profile at 50 Hz: the FSVC completes the paper's cases (measured mean |e_V|
