@@ -78,6 +78,11 @@ def _parser() -> argparse.ArgumentParser:
 
     tr = sub.add_parser("train", help="train an SB3 agent from a configs/train YAML file")
     add_train_arguments(tr)
+
+    from agents.sweep import add_sweep_arguments
+
+    sw = sub.add_parser("sweep", help="a grid of sea states, speeds and env options")
+    add_sweep_arguments(sw)
     return parser
 
 
@@ -100,6 +105,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from agents.training import train_from_args
 
             return train_from_args(args)
+        elif args.command == "sweep":
+            from agents.sweep import sweep_from_args
+
+            return sweep_from_args(args)
     except ConfigError as exc:
         print(f"uavbuoy: error: {exc}", file=sys.stderr)
         return 2
