@@ -13,7 +13,21 @@ import numpy as np
 from numba import njit
 
 from uavbuoy_gym.hydro import added_mass_earth, damping_earth
-from uavbuoy_gym.layout import P_G, P_GA, P_JA, P_JU, P_L, P_MA, P_MB, P_MC, P_MU, P_RHO
+from uavbuoy_gym.layout import (
+    P_AERO_KX,
+    P_AERO_KZ,
+    P_G,
+    P_GA,
+    P_JA,
+    P_JU,
+    P_L,
+    P_MA,
+    P_MB,
+    P_MC,
+    P_MU,
+    P_RHO,
+    P_WIND_ON,
+)
 
 
 @njit(cache=True)
@@ -57,6 +71,20 @@ def mass_matrix(theta_b: float, alpha: float, p: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def uav_drag(
+    alpha: float, xbd: float, zbd: float, ald: float, wind_x: float, p: np.ndarray
+) -> tuple[float, float]:
+    """Aerodynamic drag on the UAV (N), per axis, for a wind ``wind_x`` along x (m/s):
+    F = 0.5 rho_a C_d A (w - v_u) |w - v_u| with v_u = [x_b' - l sin(a) a', z_b' + l cos(a) a'].
+    Zero unless the scenario has wind (the authors' model has no UAV drag)."""
+    if p[P_WIND_ON] < 0.5:
+        return 0.0, 0.0
+    rx = wind_x - (xbd - p[P_L] * math.sin(alpha) * ald)
+    rz = -(zbd + p[P_L] * math.cos(alpha) * ald)
+    return p[P_AERO_KX] * rx * abs(rx), p[P_AERO_KZ] * rz * abs(rz)
+
+
+@njit(cache=True)
 def accelerations(
     alpha: float,
     xbd: float,
@@ -72,12 +100,13 @@ def accelerations(
     vwx: float,
     vwz: float,
     p: np.ndarray,
+    wind_x: float = 0.0,
 ) -> tuple[float, float, float, float]:
     """q_ddot = M^-1 (U - C q_dot - D eta - G) and theta_u_ddot = u2 / J_u (spec 2.8).
 
     Args are SI: angles (rad), velocities (m/s, rad/s), applied thrust u1 (N) and torque
     u2 (N m), sine and cosine of the buoy pitch, immersed volume (m^3), wetted area (m^2),
-    water velocity at the buoy (m/s).
+    water velocity at the buoy (m/s), wind along x at the UAV (m/s; acts only with a wind).
     Returns ``(x_b_ddot, z_b_ddot, alpha_ddot, theta_u_ddot)``.
     """
     g = p[P_G]
@@ -100,21 +129,31 @@ def accelerations(
         - (p[P_MB] + p[P_MU] + p[P_MC]) * g
     )
     rhs3 = u1 * p[P_L] * (ct * ca - st * sa) - p[P_GA] * g * ca  # cos(theta_u + alpha)
+    if p[P_WIND_ON] > 0.5:
+        # generalised drag forces J^T F, J = d r_u / d q = [[1, 0], [0, 1], [-l s, l c]]
+        fx, fz = uav_drag(alpha, xbd, zbd, ald, wind_x, p)
+        rhs1 += fx
+        rhs2 += fz
+        rhs3 += p[P_L] * (ca * fz - sa * fx)
     xdd, zdd, add = solve_sym3(m11, m12, m13, m22, m23, m33, rhs1, rhs2, rhs3)
     return xdd, zdd, add, u2 / p[P_JU]
 
 
 @njit(cache=True)
 def tension_radial(
-    u1: float, alpha: float, theta_u: float, radial_accel: float, p: np.ndarray
+    u1: float, alpha: float, theta_u: float, radial_accel: float, p: np.ndarray,
+    drag_radial: float = 0.0,
 ) -> float:
     """Cable tension from the UAV's radial balance (eq_UAV_polar_frame, spec 2.9).
 
-    T = u1 sin(alpha + theta_u) - m_u (a_u . e_r + g sin alpha), with ``radial_accel`` the UAV
-    acceleration along the cable direction e_r = [cos alpha, sin alpha] (m/s^2). Analytically
-    a_u . e_r = x_b'' c + z_b'' s - l alpha_dot^2; the authors difference the UAV position twice.
+    T = u1 sin(alpha + theta_u) + F_d . e_r - m_u (a_u . e_r + g sin alpha), with
+    ``radial_accel`` the UAV acceleration along the cable direction e_r = [cos alpha, sin alpha]
+    (m/s^2) and ``drag_radial`` = F_d . e_r the aerodynamic drag along it (N, zero without
+    wind). Analytically a_u . e_r = x_b'' c + z_b'' s - l alpha_dot^2; the authors difference
+    the UAV position twice.
     """
-    return u1 * math.sin(alpha + theta_u) - p[P_MU] * (radial_accel + p[P_G] * math.sin(alpha))
+    return (u1 * math.sin(alpha + theta_u) + drag_radial
+            - p[P_MU] * (radial_accel + p[P_G] * math.sin(alpha)))
 
 
 @njit(cache=True)

@@ -52,8 +52,13 @@ from uavbuoy_gym.params import PlantParams
     P_PITCH_TAN,  # tan, sin and cos of the pitch clip (-)
     P_PITCH_SIN,
     P_PITCH_COS,
-) = range(38)
-N_PLANT_PARAMS = 38
+    P_AERO_KX,  # 0.5 rho_a C_d A_x of the UAV (kg/m)
+    P_AERO_KZ,  # 0.5 rho_a C_d A_z (kg/m)
+    P_WIND_ON,  # 1: wind and UAV drag act
+    P_WIND_MEAN,  # mean wind along x (m/s)
+    P_GUST0,  # (amplitude, omega, phase) of each gust follow
+) = range(43)
+N_PLANT_PARAMS = P_GUST0 + 3 * 4  # four gust slots (uavbuoy_gym.wind.MAX_GUSTS)
 
 # --- plant state vector ----------------------------------------------------------------
 (
@@ -144,4 +149,7 @@ def pack_plant(p: PlantParams) -> np.ndarray:
     v[P_PITCH_TAN] = np.inf if np.isinf(lim) else np.tan(lim)
     v[P_PITCH_SIN] = 1.0 if np.isinf(lim) else np.sin(lim)
     v[P_PITCH_COS] = 0.0 if np.isinf(lim) else np.cos(lim)
+    a = p.aero
+    v[P_AERO_KX] = 0.5 * a.air_density * a.drag_coefficient * a.area_x
+    v[P_AERO_KZ] = 0.5 * a.air_density * a.drag_coefficient * a.area_z
     return v

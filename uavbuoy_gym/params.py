@@ -115,6 +115,16 @@ class ActuatorParams:
 
 
 @dataclass(frozen=True, config=STRICT)
+class AeroParams:
+    """UAV aerodynamics, from the authors' parameter file (used only when a scenario has wind)."""
+
+    air_density: Positive = 1.225  # rho_a (kg/m^3)
+    drag_coefficient: NonNegative = 0.2  # C_d of the UAV (-)
+    area_x: NonNegative = 0.0331  # cross-section facing x (m^2)
+    area_z: NonNegative = 0.05  # cross-section facing z (m^2)
+
+
+@dataclass(frozen=True, config=STRICT)
 class ModelOptions:
     """Switches that tell the two profiles apart. Each names the paper/spec item it settles."""
 
@@ -159,6 +169,7 @@ class PlantParams:
     uav: UAVParams = UAVParams()
     cable: CableParams = CableParams()
     actuators: ActuatorParams = ActuatorParams()
+    aero: AeroParams = AeroParams()
     options: ModelOptions = ModelOptions()
 
     @model_validator(mode="after")

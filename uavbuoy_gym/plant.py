@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from uavbuoy_gym.dynamics import accelerations, tension_radial
+from uavbuoy_gym.dynamics import accelerations, tension_radial, uav_drag
 from uavbuoy_gym.hydro import buoy_pitch_sincos, immersion
 from uavbuoy_gym.layout import (
     N_OUTPUTS,
@@ -32,6 +32,7 @@ from uavbuoy_gym.layout import (
     P_U1_MAX,
     P_U1_MIN,
     P_U2_MAX,
+    P_WIND_ON,
     S_AL,
     S_ALD,
     S_K,
@@ -70,6 +71,7 @@ from uavbuoy_gym.layout import (
 )
 from uavbuoy_gym.params import PlantParams
 from uavbuoy_gym.sea import sea_point, surface_elevation
+from uavbuoy_gym.wind import wind_speed
 
 __all__ = ["derivatives", "initial_state", "plant_advance", "plant_outputs"]
 
@@ -95,7 +97,7 @@ def derivatives(
     u2 = min(max(y2, -p[P_U2_MAX]), p[P_U2_MAX])
     v_im, awt = immersion(zeta, zb, p)
     xdd, zdd, add, thdd = accelerations(al, xbd, zbd, ald, th, u1, u2, sb, cb, v_im, awt,
-                                        vwx, vwz, p)
+                                        vwx, vwz, p, wind_speed(t, p))
     return xdd, zdd, add, thdd, u1, u2, v_im, awt, zeta, vwx, vwz, slope, sb
 
 
@@ -137,7 +139,11 @@ def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     y[Y_VWZ] = vwz
     y[Y_THW] = math.atan(slope)
     y[Y_THB] = math.asin(sb)
-    y[Y_TENSION] = tension_radial(u1, al, s[S_TH], radial, p)
+    drag_radial = 0.0
+    if p[P_WIND_ON] > 0.5:
+        fx, fz = uav_drag(al, s[S_XBD], s[S_ZBD], s[S_ALD], wind_speed(t, p), p)
+        drag_radial = fx * ca + fz * sa
+    y[Y_TENSION] = tension_radial(u1, al, s[S_TH], radial, p, drag_radial)
     y[Y_XUD] = xud
     y[Y_ZUD] = zud
     y[Y_XU] = xu

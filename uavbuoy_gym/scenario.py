@@ -28,6 +28,7 @@ from uavbuoy_gym.params import STRICT, Finite, NonNegative, PlantParams, Positiv
 from uavbuoy_gym.sea import WAVE_STOKES, Sea, pack_sea, sea_kinematics
 from uavbuoy_gym.setpoint import SpeedProfile, pack_setpoint
 from uavbuoy_gym.spectra import IrregularSea, synthesize
+from uavbuoy_gym.wind import Wind, pack_wind
 
 __all__ = [
     "ConfigError",
@@ -87,6 +88,7 @@ class Scenario:
     initial: InitialConditions = InitialConditions()
     # UAV height reference above the mean level; None: z_b(0) - H + l sin(alpha_0) (m)
     altitude_reference: Finite | None = None
+    wind: Wind | None = None  # wind at the UAV; with it the UAV's aerodynamic drag acts
 
     @model_validator(mode="after")
     def _physical(self) -> Scenario:
@@ -158,6 +160,12 @@ class Scenario:
         else:
             added = removed
         return removed, added
+
+    def packed_plant(self) -> np.ndarray:
+        """The plant parameter vector with this scenario's wind."""
+        v = pack_plant(self.plant)
+        pack_wind(self.wind, v)
+        return v
 
     def packed_setpoint(self) -> tuple[np.ndarray, float, float]:
         """The velocity reference in kernel form (:func:`uavbuoy_gym.setpoint.pack_setpoint`)."""

@@ -43,7 +43,6 @@ from uavbuoy_gym.layout import (
     Y_ZETA,
     Y_ZETA_U,
     Y_ZU,
-    pack_plant,
 )
 from uavbuoy_gym.measurements import N_MEAS, measure
 from uavbuoy_gym.plant import initial_state, plant_advance, plant_outputs
@@ -172,7 +171,7 @@ def simulate(
     sp, sp_offset, sp_tau = scenario.packed_setpoint()
     pitch_gains = (pitch or PitchLoopGains()).pack(p.uav.inertia, dt)
     log = np.zeros((n_steps + 1, N_LOG))
-    _run(law, gains, law_state.copy(), s, pack_plant(p), scenario.packed_sea(),
+    _run(law, gains, law_state.copy(), s, scenario.packed_plant(), scenario.packed_sea(),
          scenario.sea.current, sp, sp_offset, sp_tau, scenario.altitude_ref(), pitch_gains,
          n_steps, log)
     return _trace_from_log(log, scenario, law_outputs)

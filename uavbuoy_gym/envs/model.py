@@ -15,7 +15,7 @@ from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import EnvConfig, resolve_scenario
 from uavbuoy_gym.envs.observation import observation_entries
 from uavbuoy_gym.feasibility import feasible_speed_range
-from uavbuoy_gym.layout import N_STATE, pack_plant
+from uavbuoy_gym.layout import N_STATE
 from uavbuoy_gym.plant import initial_state
 from uavbuoy_gym.scenario import ConfigError, Scenario
 from uavbuoy_gym.sea import Sea, WaveComponent
@@ -103,7 +103,7 @@ class EnvModel:
         head[core.E_DURATION] = self.episode_duration
         pitch = PitchLoopGains().pack(plant.uav.inertia, plant.options.dt)
         scales = self.observation_scales
-        return np.concatenate([head, pack_plant(plant), pitch,
+        return np.concatenate([head, self.scenario.packed_plant(), pitch,
                                np.asarray(cfg.preview_horizons, dtype=float), scales])
 
     def observation_table(self) -> list[tuple[str, str, float, str]]:
