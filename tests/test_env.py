@@ -315,8 +315,8 @@ def test_irregular_sea_episodes_replay_and_differ():
     obs, info = env.reset(seed=3)
     comps = np.array(info["sea_components"])
     assert comps.shape == (32, 4)
-    # equal-energy discretisation: every component carries m0/32 of Hs = 2.155 m
-    m0 = (2.155 / 4) ** 2
+    # equal-energy discretisation: every component carries m0/32 of Hs = 1.5 m
+    m0 = (1.5 / 4) ** 2
     assert np.sum(comps[:, 0] ** 2 / 2) == pytest.approx(m0 * 0.99, rel=0.01)
     obs_again, _ = env.reset(seed=3)
     assert np.array_equal(obs, obs_again)
