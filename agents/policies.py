@@ -134,13 +134,15 @@ class ReferencePolicy:
 
 
 class FSVCPolicy(ReferencePolicy):
-    """The paper's FSVC (authors' variant by default; ``gains=FSVCGains.paper()`` for the
-    paper's equations). Privileged inputs: buoy accelerations x_b'' and z_b'', the lumped
-    current, and for the paper variant the water-relative velocity, immersion and buoy pitch."""
+    """The paper's FSVC: the authors' law with its altitude filter started at steady state by
+    default (``FSVCGains.steady_start()``; ``gains=FSVCGains()`` for the authors' exact
+    initialisation, ``FSVCGains.paper()`` for the paper's equations). Privileged inputs: buoy
+    accelerations x_b'' and z_b'', the lumped current, and for the paper variant the
+    water-relative velocity, immersion and buoy pitch."""
 
     law = fsvc_law
     state_size = N_FSVC_STATE
-    default_gains = FSVCGains
+    default_gains = FSVCGains.steady_start
 
 
 class PIDPolicy(ReferencePolicy):

@@ -40,14 +40,14 @@ def closed_loop(
 ) -> Trace:
     """Simulate ``scenario`` under the FSVC or the PID, control step = physics step.
 
-    ``gains=None`` takes :meth:`FSVCGains.authors` or :class:`PIDGains` defaults.
+    ``gains=None`` takes the authors' variants, :class:`FSVCGains` or :class:`PIDGains`.
     """
     if controller not in _LAWS:
         raise ValueError(f"unknown controller {controller!r}; allowed: {', '.join(CONTROLLERS)}")
     spec = _LAWS[controller]
     if gains is None:
         # the authors' variants, so that the icra2021 profile reproduces their traces
-        gains = FSVCGains.authors() if controller == "fsvc" else PIDGains()
+        gains = FSVCGains() if controller == "fsvc" else PIDGains()
     packed = gains.pack(scenario.plant, scenario.plant.options.dt)
     return simulate(scenario, spec.law, packed, spec.initial_state(), spec.outputs,
                     duration=duration)

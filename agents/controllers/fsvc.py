@@ -6,11 +6,12 @@ eq_outer_loop_u_alpha_T); the inner pitch loop (eq_U_attitue) lives in
 
 Two variants of the same law, selected by the gains:
 
-* :meth:`FSVCGains.authors` -- what the authors' Simulink model runs (spec section 4):
-  speed-scheduled PI of u_T, steady-state T-hat from the reference speed, V-bar rate without
-  m_u, clamped integrators, filtered buoy height in alpha-bar. ``FSVCGains()`` is the same law
-  with the altitude filter started at steady state instead of the authors' initial state, a
-  bug whose size depends on the control step (at 50 Hz it starts the filter 1.1 m low).
+* ``FSVCGains()`` = :meth:`FSVCGains.authors` -- what the authors' Simulink model runs (spec
+  section 4): speed-scheduled PI of u_T, steady-state T-hat from the reference speed, V-bar
+  rate without m_u, clamped integrators, filtered buoy height in alpha-bar, and their
+  altitude-filter initial state. :meth:`FSVCGains.steady_start` starts that filter at steady
+  state instead (the authors' initial state is a bug whose size depends on the control step:
+  at 50 Hz it starts the filter 1.1 m low); the env's FSVC policy uses it.
 * :meth:`FSVCGains.paper` -- the equations as the paper writes them: T-hat from the buoy's surge
   equation (eq_buoy_cable_tension_X), unscheduled PI, e^I_alpha' = e_alpha + e_alpha'/k_alpha1,
   unfiltered z_b.
@@ -86,16 +87,22 @@ class FSVCGains:
     altitude_filter_bandwidth: Positive | None = 20.0  # 1/(s/w+1)^2 on z_b (rad/s); None: off
     # initial state of the altitude filter (spec 3.2): "authors" = their [1 1](1 - sum(a))/sum(b)
     # z_b(0), whose output starts 0.15 % low at 2 ms and 11 % low at 20 ms; "steady" = z_b(0)
-    altitude_filter_init: Literal["authors", "steady"] = "steady"
+    altitude_filter_init: Literal["authors", "steady"] = "authors"
     alpha_accel_delay: NonNegative = 0.5  # alpha-bar'' is held at 0 before this time (s)
     frame_mean_level: float = 10.0  # H in the authors' absolute frame, for their filter init (m)
 
     @classmethod
     def authors(cls) -> FSVCGains:
         """Exactly what the authors ran (spec section 4), their altitude-filter initial state
-        included: the reproduction of their traces uses it. The plain defaults are the same law
-        with that initial state fixed, which matters at control steps other than 2 ms."""
-        return cls(altitude_filter_init="authors")
+        included (the defaults; the reproduction of their traces uses it)."""
+        return cls()
+
+    @classmethod
+    def steady_start(cls) -> FSVCGains:
+        """The authors' law with the altitude filter started at steady state: their initial
+        state depends on the control step and, at 50 Hz, starts the filter 1.1 m low and
+        slackens the cable in the first second. The env's FSVC policy uses this."""
+        return cls(altitude_filter_init="steady")
 
     @classmethod
     def paper(cls) -> FSVCGains:
