@@ -69,6 +69,17 @@ class EnvModel:
             )
         return a, b
 
+    #: what both envs expose from their model, under the same names
+    SHARED = ("scenario", "physics_dt", "n_substeps", "control_dt", "episode_duration",
+              "max_steps", "residual", "entries", "observation_index", "observation_scales")
+
+    def expose(self, env: object) -> None:
+        """Set the :attr:`SHARED` attributes (and ``config``, ``model``) on ``env``."""
+        env.config = self.config
+        env.model = self
+        for name in self.SHARED:
+            setattr(env, name, getattr(self, name))
+
     def _pack_config(self) -> np.ndarray:
         cfg = self.config
         plant = self.scenario.plant

@@ -9,11 +9,11 @@ import gymnasium as gym
 import numpy as np
 
 from uavbuoy_gym.envs import core
-from uavbuoy_gym.envs.config import EnvConfig, make_config
+from uavbuoy_gym.envs.config import make_config
 from uavbuoy_gym.envs.model import EnvModel
 from uavbuoy_gym.layout import N_STATE, S_AL, S_TH, S_XB, S_ZB, Y_TIME
 from uavbuoy_gym.measurements import M_TENSION, M_THB, M_U1, M_V, M_VBAR
-from uavbuoy_gym.scenario import ConfigError, Scenario
+from uavbuoy_gym.scenario import ConfigError
 
 __all__ = ["UAVBuoyEnv"]
 
@@ -120,20 +120,9 @@ class UAVBuoyEnv(gym.Env):
     def __init__(self, config: str | None = None, render_mode: str | None = None,
                  **kwargs: Any) -> None:
         cfg = make_config(config, render_mode=render_mode, **kwargs)
-        self.config: EnvConfig = cfg
-        self.render_mode = cfg.render_mode
         model = EnvModel(cfg)
-        self.model = model
-        self.scenario: Scenario = model.scenario
-        self.physics_dt = model.physics_dt
-        self.n_substeps = model.n_substeps
-        self.control_dt = model.control_dt
-        self.episode_duration = model.episode_duration
-        self.max_steps = model.max_steps
-        self.residual = model.residual
-        self.entries = model.entries
-        self.observation_index = model.observation_index
-        self.observation_scales = model.observation_scales
+        model.expose(self)
+        self.render_mode = cfg.render_mode
         self.observation_space = model.observation_space
         self.action_space = model.action_space
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_dt)}

@@ -18,7 +18,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from uavbuoy_gym.envs import core
-from uavbuoy_gym.envs.config import EnvConfig, make_config
+from uavbuoy_gym.envs.config import make_config
 from uavbuoy_gym.envs.model import EnvModel
 from uavbuoy_gym.scenario import ConfigError
 
@@ -54,15 +54,9 @@ class UAVBuoyVectorEnv(VectorEnv):
             cfg = make_config(config, **{**kwargs,
                                           "episode_duration": max_episode_steps * model.control_dt})
             model = EnvModel(cfg)
-        self.config: EnvConfig = cfg
-        self.model = model
+        model.expose(self)
         self.num_envs = num_envs
         self.render_mode = None
-        self.scenario = model.scenario
-        self.control_dt = model.control_dt
-        self.n_substeps = model.n_substeps
-        self.observation_index = model.observation_index
-        self.observation_scales = model.observation_scales
         self.single_observation_space = model.observation_space
         self.single_action_space = model.action_space
         self.observation_space = batch_space(model.observation_space, num_envs)
