@@ -47,22 +47,37 @@ def vector_table(sizes: list[int], seconds: float) -> list[tuple[int, float, flo
     return rows
 
 
-def ppo_steps_per_s(kind: str, n_envs: int, steps: int) -> float:
-    """PPO training steps per second with the given vec env kind (one torch thread)."""
+def ppo_steps_per_s(kind: str, n_envs: int, steps: int) -> tuple[float, float]:
+    """PPO training steps per second with the given vec env kind (one torch thread), and the
+    share of the training wall-clock spent inside the vec env's step."""
     import torch
     from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecEnvWrapper
 
     from agents.vec_env import make_sb3_vec_env
 
+    class Timed(VecEnvWrapper):
+        spent = 0.0
+
+        def reset(self) -> np.ndarray:
+            return self.venv.reset()
+
+        def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict]]:
+            t = time.perf_counter()
+            out = self.venv.step_wait()
+            Timed.spent += time.perf_counter() - t
+            return out
+
     torch.set_num_threads(1)
-    venv = make_sb3_vec_env(kind, n_envs, seed=0)
+    venv = Timed(make_sb3_vec_env(kind, n_envs, seed=0))
     model = PPO("MlpPolicy", venv, n_steps=256, batch_size=256, n_epochs=5, seed=0, verbose=0)
     model.learn(n_envs * 256)  # warm-up: compilation, first rollout
+    Timed.spent = 0.0
     t0 = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
     dt = time.perf_counter() - t0
     venv.close()
-    return steps / dt
+    return steps / dt, Timed.spent / dt
 
 
 def main() -> None:
@@ -82,10 +97,12 @@ def main() -> None:
         ratio = a / b if b == b else float("nan")
         print(f"| {n} | {a:,.0f} | {a * substeps:,.0f} | {b:,.0f} | {ratio:.1f} |")
     if args.ppo_steps > 0:
-        native = ppo_steps_per_s("native", args.ppo_envs, args.ppo_steps)
-        subproc = ppo_steps_per_s("subproc", args.ppo_envs, args.ppo_steps)
+        native, share = ppo_steps_per_s("native", args.ppo_envs, args.ppo_steps)
+        subproc, sub_share = ppo_steps_per_s("subproc", args.ppo_envs, args.ppo_steps)
         print(f"\nPPO ({args.ppo_envs} envs, 1 torch thread): native {native:,.0f} steps/s, "
               f"SubprocVecEnv {subproc:,.0f} steps/s, ratio {native / subproc:.2f}")
+        print(f"share of PPO wall-clock inside the env's step: native {share:.1%}, "
+              f"SubprocVecEnv {sub_share:.1%} (target for the native env: at most 5 %)")
 
 
 if __name__ == "__main__":
