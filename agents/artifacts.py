@@ -27,6 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from agents.files import write_text_atomic
+
 META_FILE = "meta.json"
 MODEL_FILE = "model.zip"
 VECNORM_FILE = "vecnormalize.pkl"
@@ -88,9 +90,7 @@ def space_signature(space: Any) -> dict[str, Any]:
 def write_meta(folder: Path, meta: dict[str, Any]) -> None:
     """Write ``meta.json`` atomically."""
     folder.mkdir(parents=True, exist_ok=True)
-    tmp = folder / (META_FILE + ".tmp")
-    tmp.write_text(json.dumps(meta, indent=2, sort_keys=True))
-    os.replace(tmp, folder / META_FILE)
+    write_text_atomic(folder / META_FILE, json.dumps(meta, indent=2, sort_keys=True))
 
 
 def read_meta(folder: Path) -> dict[str, Any]:

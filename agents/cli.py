@@ -7,14 +7,14 @@ exits with status 2; nothing is half-written.
 from __future__ import annotations
 
 import argparse
-import os
+import io
 import sys
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from agents.files import write_text_atomic
 from uavbuoy_gym.params import PROFILES
 from uavbuoy_gym.scenario import ConfigError, load_scenario
 
@@ -41,14 +41,9 @@ def simulate_to_csv(
     data = np.column_stack([trace[n] for n in names])
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            np.savetxt(fh, data, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    buf = io.StringIO()
+    np.savetxt(buf, data, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
+    write_text_atomic(out, buf.getvalue())
     return out
 
 

@@ -18,10 +18,8 @@ import argparse
 import csv
 import json
 import math
-import os
 import re
 import sys
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,15 +27,15 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import yaml
 
 import uavbuoy_gym
 from agents.artifacts import AgentError, LoadedAgent, load_agent, resolve_agent
+from agents.files import write_text_atomic
 from agents.policies import FSVCPolicy, PIDPolicy
 from uavbuoy_gym.energy import ThrustProportionalPower
 from uavbuoy_gym.envs.config import make_config, resolve_scenario
 from uavbuoy_gym.feasibility import feasible_speed_range
-from uavbuoy_gym.scenario import ConfigError
+from uavbuoy_gym.scenario import ConfigError, read_yaml
 
 __all__ = ["EPISODE_COLUMNS", "EvalSpec", "evaluate", "run"]
 
@@ -269,13 +267,6 @@ def markdown_table(summary: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w", newline="") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
-
-
 def _csv_text(rows: list[dict[str, Any]], columns: Sequence[str]) -> str:
     import io
 
@@ -354,12 +345,12 @@ def run(spec: EvalSpec, out_dir: str | Path, plots: bool = True,
     rows, series = evaluate(spec, progress=progress)
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(rows)
-    _write_atomic(out / "episodes.csv", _csv_text(rows, EPISODE_COLUMNS))
-    _write_atomic(out / "summary.csv", _csv_text(summary, list(summary[0])))
-    _write_atomic(out / "summary.json", json.dumps(
+    write_text_atomic(out / "episodes.csv", _csv_text(rows, EPISODE_COLUMNS))
+    write_text_atomic(out / "summary.csv", _csv_text(summary, list(summary[0])))
+    write_text_atomic(out / "summary.json", json.dumps(
         {"spec": spec.__dict__, "summary": summary}, indent=2, default=str))
     table = markdown_table(summary)
-    _write_atomic(out / "summary.md", table + "\n")
+    write_text_atomic(out / "summary.md", table + "\n")
     if plots:
         plot_results(rows, series, out)
     print(table)
@@ -391,10 +382,9 @@ def spec_from_args(args: argparse.Namespace) -> EvalSpec:
     """An :class:`EvalSpec` from the command line (and ``--config``)."""
     data: dict[str, Any] = {}
     if args.config:
-        try:
-            data = yaml.safe_load(Path(args.config).read_text()) or {}
-        except OSError as exc:
-            raise ConfigError(f"--config: cannot read {args.config} ({exc.strerror})") from None
+        data = read_yaml(args.config, "--config", args.config) or {}
+        if not isinstance(data, dict):
+            raise ConfigError(f"--config: {args.config} must hold a mapping of evaluate options")
         allowed = {"policies", "scenarios", "seeds", "seed_start", "fixed_phases", "terminate",
                    "profile", "env_kwargs"}
         unknown = set(data) - allowed

@@ -4,12 +4,12 @@ under the ``icra2021`` profile and the ``default`` one, a CSV of the table and F
 from __future__ import annotations
 
 import csv
-import os
-import tempfile
+import io
 from dataclasses import dataclass
 from pathlib import Path
 
 from agents.controllers import closed_loop
+from agents.files import write_text_atomic
 from agents.metrics import trace_metrics
 from agents.paper import TABLE_II
 from uavbuoy_gym.scenario import Scenario, load_scenario
@@ -135,19 +135,6 @@ def energy_note() -> str:
     )
 
 
-def _atomic_write_csv(path: Path, header: list[str], rows: list[list[object]]) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(header)
-            w.writerows(rows)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def write_table_csv(rows: list[ReproductionRow], path: Path) -> None:
     """One line per profile x case x controller x metric, with the paper's value."""
     out = []
@@ -158,7 +145,11 @@ def write_table_csv(rows: list[ReproductionRow], path: Path) -> None:
                 if key == metric:
                     paper = TABLE_II[(r.case, r.controller)][short]
             out.append([r.profile, r.case, r.controller, metric, f"{value:.6g}", paper])
-    _atomic_write_csv(path, ["profile", "case", "controller", "metric", "ours", "paper"], out)
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["profile", "case", "controller", "metric", "ours", "paper"])
+    w.writerows(out)
+    write_text_atomic(path, buf.getvalue())
 
 
 def run(out_dir: str | Path = "out/reproduce", figures: bool = True) -> list[ReproductionRow]:
@@ -174,9 +165,9 @@ def run(out_dir: str | Path = "out/reproduce", figures: bool = True) -> list[Rep
     print()
     print(energy_note())
     write_table_csv(rows, out / "table2.csv")
-    from agents.evaluation import EPISODE_COLUMNS, _csv_text, _write_atomic
+    from agents.evaluation import EPISODE_COLUMNS, _csv_text
 
-    _write_atomic(out / "table2_env_50hz.csv", _csv_text(erows, EPISODE_COLUMNS))
+    write_text_atomic(out / "table2_env_50hz.csv", _csv_text(erows, EPISODE_COLUMNS))
     if figures:
         from agents.figures import paper_figures
 

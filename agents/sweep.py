@@ -97,11 +97,16 @@ from agents.evaluation import (
     _Policy,
     _predictor,
     _resolve_policies,
-    _write_atomic,
     summarize,
 )
+from agents.files import write_text_atomic
 from uavbuoy_gym.envs.config import EnvConfig, make_config, scenario_dir
-from uavbuoy_gym.scenario import ConfigError, format_validation_error, scenario_from_dict
+from uavbuoy_gym.scenario import (
+    ConfigError,
+    format_validation_error,
+    read_yaml,
+    scenario_from_dict,
+)
 from uavbuoy_gym.sea_states import SEA_STATES, preset
 from uavbuoy_gym.spectra import IrregularSea
 
@@ -350,12 +355,9 @@ def _base_scenario(source: str, ref: Any) -> tuple[str, str, dict[str, Any]]:
             raise _error(source, f"base_scenario: unknown scenario {ref!r}; allowed: "
                          f"{', '.join(known)} or a path to a YAML file")
     try:
-        raw = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise _error(source, f"base_scenario: cannot read {path} ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise _error(source, f"base_scenario: {path} is not valid YAML "
-                     f"({' '.join(str(exc).split())})") from None
+        raw = read_yaml(path, "base_scenario", str(path))
+    except ConfigError as exc:
+        raise _error(source, str(exc)) from None
     try:
         scenario_from_dict(raw, str(path))
     except ConfigError as exc:
@@ -492,12 +494,7 @@ def _resolve(source: str, names: list[Any]) -> tuple[list[PolicyRef], dict[str, 
 
 def _read_config(path: str | Path) -> dict[str, Any]:
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read the sweep config ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({' '.join(str(exc).split())})") from None
+    data = read_yaml(path, str(path), "the sweep config")
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping at the top level, got "
                           f"{type(data).__name__}")
@@ -811,7 +808,7 @@ def _scenario_file(task: _Task) -> str:
     folder.mkdir(exist_ok=True)
     path = folder / f"{hashlib.sha256(task.scenario_text.encode()).hexdigest()[:20]}.yaml"
     if not path.is_file():
-        _write_atomic(path, task.scenario_text)
+        write_text_atomic(path, task.scenario_text)
     return str(path)
 
 
@@ -1087,16 +1084,7 @@ def _read_journal(folder: Path, config_hash: str) -> dict[str, dict[str, Any]]:
 
 def _write_json(path: Path, obj: Any) -> None:
     """Atomically, and on disk before it replaces anything."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(obj, fh, indent=1, sort_keys=True, default=str)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_text_atomic(path, json.dumps(obj, indent=1, sort_keys=True, default=str), durable=True)
 
 
 def _provenance() -> dict[str, Any]:
@@ -1159,7 +1147,7 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None,
             path = cells_dir / f"{c.id}.yaml"
             text = c.scenario_yaml()
             if not path.is_file() or path.read_text() != text:
-                _write_atomic(path, text)
+                write_text_atomic(path, text)
         for stale in markers.iterdir():
             stale.unlink(missing_ok=True)
         for stale in journal.glob("*.tmp"):
@@ -1368,9 +1356,9 @@ def _heatmaps(sweep: Sweep, rows: list[dict[str, Any]], out: Path) -> list[Path]
 def _write_outputs(out: Path, sweep: Sweep, rows: list[dict[str, Any]],
                    summary: list[dict[str, Any]], plots: bool) -> list[Path]:
     files = [out / "episodes.csv", out / "summary.csv", out / "summary.md"]
-    _write_atomic(files[0], _csv_text(rows, episode_columns(sweep)))
-    _write_atomic(files[1], _csv_text(summary, _columns(summary)))
-    _write_atomic(files[2], _markdown(sweep, summary, rows))
+    write_text_atomic(files[0], _csv_text(rows, episode_columns(sweep)))
+    write_text_atomic(files[1], _csv_text(summary, _columns(summary)))
+    write_text_atomic(files[2], _markdown(sweep, summary, rows))
     if plots and sweep.heatmap_x is not None:
         files += _heatmaps(sweep, rows, out)
     return files

@@ -65,7 +65,7 @@ from agents.artifacts import (
     write_meta,
 )
 from uavbuoy_gym import ENV_ID
-from uavbuoy_gym.scenario import ConfigError
+from uavbuoy_gym.scenario import ConfigError, read_yaml
 
 __all__ = [
     "ALGOS",
@@ -265,13 +265,7 @@ def _read(config: str | Path | Mapping[str, Any]) -> tuple[dict[str, Any], Path 
     if isinstance(config, Mapping):
         return copy.deepcopy(dict(config)), None
     path = Path(config)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ConfigError(f"config: cannot read {path} ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"config: {path} is not valid YAML ({' '.join(str(exc).split())})") \
-            from None
+    data = read_yaml(path, "config", str(path))
     if not isinstance(data, dict):
         raise ConfigError(f"config: {path} must hold a mapping (zoo hyperparameter format)")
     return data, path

@@ -345,15 +345,21 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario") -> Scenar
         raise ConfigError(f"{source}: {format_validation_error(exc, root=Scenario)}") from None
 
 
+def read_yaml(path: str | Path, prefix: str, what: str) -> Any:
+    """The parsed content of a YAML file; a file that cannot be read or parsed is a
+    one-line :class:`ConfigError`: ``"<prefix>: cannot read <what> (reason)"`` or
+    ``"<prefix>: <what> is not valid YAML (parser message)"``."""
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ConfigError(f"{prefix}: cannot read {what} ({exc.strerror})") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{prefix}: {what} is not valid YAML "
+                          f"({' '.join(str(exc).split())})") from None
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario YAML file."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read scenario file ({exc.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({' '.join(str(exc).split())})") from None
-    return scenario_from_dict(data, str(path))
+    return scenario_from_dict(read_yaml(path, str(path), "scenario file"), str(path))

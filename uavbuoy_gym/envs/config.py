@@ -9,7 +9,6 @@ import os
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import TypeAdapter, ValidationError, model_validator
 from pydantic.dataclasses import dataclass
 
@@ -19,6 +18,7 @@ from uavbuoy_gym.scenario import (
     Scenario,
     format_validation_error,
     load_scenario,
+    read_yaml,
 )
 
 __all__ = [
@@ -127,13 +127,7 @@ def make_config(config: str | Path | None = None, **kwargs: Any) -> EnvConfig:
     data: dict[str, Any] = {}
     if config is not None:
         path = Path(config)
-        try:
-            loaded = yaml.safe_load(path.read_text())
-        except OSError as exc:
-            raise ConfigError(f"config: cannot read {path} ({exc.strerror})") from None
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"config: {path} is not valid YAML "
-                              f"({' '.join(str(exc).split())})") from None
+        loaded = read_yaml(path, "config", str(path))
         if not isinstance(loaded, dict):
             raise ConfigError(f"config: {path} must hold a mapping of env options")
         data.update(loaded)
