@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import json
 import math
 import re
@@ -29,7 +30,13 @@ import gymnasium as gym
 import numpy as np
 
 import uavbuoy_gym
-from agents.artifacts import AgentError, LoadedAgent, load_agent, resolve_agent
+from agents.artifacts import (
+    AgentError,
+    LoadedAgent,
+    check_compatible,
+    load_agent,
+    resolve_agent,
+)
 from agents.files import write_text_atomic
 from agents.policies import FSVCPolicy, PIDPolicy
 from uavbuoy_gym.energy import ThrustProportionalPower
@@ -127,8 +134,6 @@ def _predictor(policy: _Policy, env: gym.Env) -> Any:
     a fresh reference controller for the env."""
     if policy.agent is not None:
         try:
-            from agents.artifacts import check_compatible
-
             check_compatible(policy.agent.meta, env, policy.agent.folder)
         except AgentError as exc:
             raise ConfigError(str(exc)) from None
@@ -268,8 +273,6 @@ def markdown_table(summary: list[dict[str, Any]]) -> str:
 
 
 def _csv_text(rows: list[dict[str, Any]], columns: Sequence[str]) -> str:
-    import io
-
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=list(columns), extrasaction="ignore")
     w.writeheader()
