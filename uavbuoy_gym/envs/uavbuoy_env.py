@@ -154,7 +154,8 @@ class UAVBuoyEnv(gym.Env):
         info.update(self.model.episode_info(sc))
         if self.render_mode == "human":
             self.render()
-        return self._last_obs.copy(), info
+        # _last_obs is a fresh array every step: it goes to the caller without another copy
+        return self._last_obs, info
 
     def _update_reference(self) -> None:
         """Reference command for the next step, shown to the agent in the observation."""
@@ -183,6 +184,7 @@ class UAVBuoyEnv(gym.Env):
         truncated = bool(out[core.O_TRUNCATED])
         if int(out[core.O_REASON]) == core.R_NUMERIC:
             self._obs[0] = self._last_obs
+            self._last_obs = self._last_obs.copy()
         elif self._reference is not None and not (terminated or truncated):
             self._update_reference()
         else:
@@ -192,7 +194,7 @@ class UAVBuoyEnv(gym.Env):
         info = self._info(terminated, truncated)
         if self.render_mode == "human":
             self.render()
-        return self._last_obs.copy(), float(out[core.O_REWARD]), terminated, truncated, info
+        return self._last_obs, float(out[core.O_REWARD]), terminated, truncated, info
 
     def _info(self, terminated: bool, truncated: bool) -> dict[str, Any]:
         values = self._out[0].tolist()
