@@ -58,7 +58,17 @@ from uavbuoy_gym.params import PlantParams
     P_WIND_MEAN,  # mean wind along x (m/s)
     P_GUST0,  # (amplitude, omega, phase) of each gust follow
 ) = range(43)
-N_PLANT_PARAMS = P_GUST0 + 3 * 4  # four gust slots (uavbuoy_gym.wind.MAX_GUSTS)
+_N_GUST_SLOTS = 3 * 4  # four gust slots (uavbuoy_gym.wind.MAX_GUSTS)
+(
+    P_CABLE_ELASTIC,  # 1: slack-capable elastic cable (uavbuoy_gym.cable), 0: rigid
+    P_CABLE_K,  # axial stiffness k = EA / l (N/m)
+    P_CABLE_C,  # axial damping c (N s/m)
+    P_CABLE_NSUB,  # RK4 substeps per physics step (-)
+    P_NODE_B,  # elastic cable's node masses: buoy m_b + m_c/3, UAV m_u + m_c/3, coupling m_c/6
+    P_NODE_U,
+    P_NODE_C,
+) = range(P_GUST0 + _N_GUST_SLOTS, P_GUST0 + _N_GUST_SLOTS + 7)
+N_PLANT_PARAMS = P_NODE_C + 1
 
 # --- plant state vector ----------------------------------------------------------------
 (
@@ -77,9 +87,13 @@ N_PLANT_PARAMS = P_GUST0 + 3 * 4  # four gust slots (uavbuoy_gym.wind.MAX_GUSTS)
     S_M1Z,
     S_M2X,  # backward-difference memories x_u'/T, z_u'/T (m/s^2)
     S_M2Z,
-) = range(15)
-N_STATE = 15
-N_MECH = 8  # the integrated mechanical states S_XB..S_OM
+    S_XU,  # UAV position, absolute (m): integrated under the elastic cable, unused if rigid
+    S_ZU,
+    S_XUD,  # UAV velocity (m/s): integrated under the elastic cable, unused if rigid
+    S_ZUD,
+) = range(19)
+N_STATE = 19
+N_MECH = 8  # the integrated mechanical states S_XB..S_OM of the rigid cable
 
 # --- plant outputs at one step (algebraic functions of the state) -----------------------
 (
@@ -96,15 +110,20 @@ N_MECH = 8  # the integrated mechanical states S_XB..S_OM
     Y_VWZ,
     Y_THW,  # unsaturated wave slope angle (rad)
     Y_THB,  # buoy pitch (rad)
-    Y_TENSION,  # cable tension (N)
+    Y_TENSION,  # cable tension at the UAV, from its radial balance (N)
     Y_XUD,  # UAV velocity by backward difference over the last physics step (m/s)
     Y_ZUD,
     Y_XU,  # UAV position, absolute (m)
     Y_ZU,
     Y_ZETA_U,  # absolute surface elevation under the UAV (m)
     Y_TIME,  # t = k dt (s)
-) = range(20)
-N_OUTPUTS = 20
+    Y_XUDD,  # UAV acceleration (m/s^2): elastic cable only, zero if rigid
+    Y_ZUDD,
+    Y_DIST,  # distance r between the attachment points (m): l if rigid
+    Y_DISTD,  # its rate r' (m/s): 0 if rigid
+    Y_AXIAL,  # elastic cable's spring-damper force, zero while slack (N); = Y_TENSION if rigid
+) = range(25)
+N_OUTPUTS = 25
 
 
 def pack_plant(p: PlantParams) -> np.ndarray:
@@ -152,4 +171,9 @@ def pack_plant(p: PlantParams) -> np.ndarray:
     a = p.aero
     v[P_AERO_KX] = 0.5 * a.air_density * a.drag_coefficient * a.area_x
     v[P_AERO_KZ] = 0.5 * a.air_density * a.drag_coefficient * a.area_z
+    v[P_CABLE_ELASTIC] = o.cable == "elastic"
+    v[P_CABLE_K] = p.cable_stiffness
+    v[P_CABLE_C] = p.cable_damping
+    v[P_CABLE_NSUB] = p.cable_substeps
+    v[P_NODE_B], v[P_NODE_U], v[P_NODE_C] = p.cable_node_masses
     return v

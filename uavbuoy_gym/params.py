@@ -88,12 +88,30 @@ class UAVParams:
     inertia: Positive = 0.03  # J_u, pitch moment of inertia (kg m^2)
 
 
+#: Effective Young's modulus of a stranded steel wire rope on its metallic area (Pa), and the
+#: density of steel (kg/m^3): a rope of the stated 0.5 kg over 7 m has 9.1 mm^2 of steel
+#: (a 4 mm 7x7 wire rope), hence EA = 9.1e5 N.
+STEEL_ROPE_MODULUS = 100e9
+STEEL_DENSITY = 7850.0
+
+
 @dataclass(frozen=True, config=STRICT)
 class CableParams:
-    """Tether between the buoy's and the UAV's centres of mass."""
+    """Tether between the buoy's and the UAV's centres of mass.
+
+    ``axial_rigidity`` and ``damping_ratio`` act only under ``ModelOptions.cable = "elastic"``:
+    the tension is then T = max(0, k (r - l) + c r') while r > l and 0 otherwise, with
+    k = EA / l and c = 2 zeta sqrt(k mu) for the reduced mass mu of the axial mode
+    (:attr:`PlantParams.cable_stiffness`, :attr:`PlantParams.cable_damping`).
+    """
 
     length: Positive = 7.0  # l, cable length (m)
     mass: NonNegative = 0.5  # m_c, cable mass (kg)
+    # EA of a steel wire rope of this mass and length (STEEL_ROPE_MODULUS, STEEL_DENSITY) (N)
+    axial_rigidity: Positive = STEEL_ROPE_MODULUS * 0.5 / (STEEL_DENSITY * 7.0)
+    # zeta, damping ratio of the axial (UAV against buoy) mode of the taut cable (-): internal
+    # friction of a stranded rope, of the order of 0.05-0.2
+    damping_ratio: NonNegative = 0.1
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -146,6 +164,13 @@ class ModelOptions:
     # tension output (spec 2.9): doubly finite-differenced UAV position, or the analytic
     # UAV radial balance with l alpha_dot^2
     tension: Literal["finite_difference", "analytic"] = "analytic"
+    # cable model: "rigid" = r = l always (the paper, eq_dynamic_model_expended; tension may go
+    # negative); "elastic" = a tension-only spring-damper, the UAV a free body while slack
+    # (uavbuoy_gym.cable). "elastic" needs the RK4 integrator
+    cable: Literal["rigid", "elastic"] = "rigid"
+    # the elastic cable's axial mode sets the step: the plant step is split into substeps of
+    # at most this value of omega_axial * h (-); RK4 is stable below 2.83 on the imaginary axis
+    cable_max_omega_h: Annotated[float, Field(gt=0, le=2.5)] = 1.0
     # thrust motor initial output: "authors" = a W_0 (spec 2.10), "steady" = W_0
     motor_init: Literal["authors", "steady"] = "steady"
     # height above mean level where Stokes drift is evaluated, U_s = A^2 omega k e^{2 k z} (m);
@@ -174,6 +199,11 @@ class PlantParams:
 
     @model_validator(mode="after")
     def _floats(self) -> PlantParams:
+        if self.options.cable == "elastic" and self.options.integrator != "rk4":
+            raise ValueError(
+                "options.cable: 'elastic' needs options.integrator 'rk4' (forward Euler "
+                "amplifies the cable's axial oscillation at any step)"
+            )
         displaced = self.water.density * self.buoy.volume
         if self.buoy.mass >= displaced:
             raise ValueError(
@@ -205,6 +235,53 @@ class PlantParams:
         if self.options.cable_inertia == "authors":
             return self.uav.mass * self.cable.length
         return self.lumped_cable_mass_moment
+
+    @property
+    def cable_stiffness(self) -> float:
+        """k = EA / l, the axial stiffness of the elastic cable (N/m)."""
+        return self.cable.axial_rigidity / self.cable.length
+
+    @property
+    def cable_node_masses(self) -> tuple[float, float, float]:
+        """Masses of the elastic cable's two-node model (kg): the buoy node
+        ``m_b + m_c / 3``, the UAV node ``m_u + m_c / 3`` and their coupling ``m_c / 6``.
+
+        The cable is a straight uniform line between the attachment points with the consistent
+        mass matrix m_c / 6 [[2, 1], [1, 2]]: at r = l its kinetic energy is exactly the rigid
+        rod's, so the rigid limit is the ``rod`` cable inertia (M_a = m_u l + m_c l / 2,
+        J_a = m_u l^2 + m_c l^2 / 3) and its weight is half on each end.
+        """
+        m_c = self.cable.mass
+        return self.buoy.mass + m_c / 3.0, self.uav.mass + m_c / 3.0, m_c / 6.0
+
+    def _axial_omega(self, buoy_node: float) -> float:
+        # modes of M = [[B, c], [c, U]] against K = k [[1, -1], [-1, 1]]:
+        # omega^2 = k (B + U + 2 c) / (B U - c^2)
+        _, uav, c = self.cable_node_masses
+        return math.sqrt(
+            self.cable_stiffness * (buoy_node + uav + 2.0 * c) / (buoy_node * uav - c * c)
+        )
+
+    @property
+    def cable_axial_omega(self) -> float:
+        """Natural frequency of the taut cable's axial mode along x (rad/s), the buoy's surge
+        added mass included."""
+        return self._axial_omega(self.cable_node_masses[0] + self.buoy.added_mass_surge)
+
+    @property
+    def cable_damping(self) -> float:
+        """c = 2 zeta sqrt(k mu) = 2 zeta k / omega_axial, the elastic cable's damping (N s/m)."""
+        return 2.0 * self.cable.damping_ratio * self.cable_stiffness / self.cable_axial_omega
+
+    @property
+    def cable_substeps(self) -> int:
+        """RK4 substeps per physics step: 1 for the rigid cable; for the elastic one the fewest
+        that keep omega_max h <= ``options.cable_max_omega_h``, with omega_max the axial
+        frequency against the buoy node without added mass (an upper bound over directions)."""
+        if self.options.cable == "rigid":
+            return 1
+        omega_max = self._axial_omega(self.cable_node_masses[0])
+        return max(1, math.ceil(omega_max * self.options.dt / self.options.cable_max_omega_h))
 
     @property
     def motor_decay(self) -> float:

@@ -16,15 +16,26 @@ import math
 import numpy as np
 from numba import njit
 
+from uavbuoy_gym.cable import elastic_accelerations, elevation
 from uavbuoy_gym.dynamics import accelerations, tension_radial, uav_drag
 from uavbuoy_gym.hydro import buoy_pitch_sincos, immersion
 from uavbuoy_gym.layout import (
     N_OUTPUTS,
     N_STATE,
+    P_AERO_KX,
+    P_AERO_KZ,
+    P_CABLE_ELASTIC,
+    P_CABLE_K,
+    P_CABLE_NSUB,
     P_DT,
+    P_G,
     P_H,
     P_L,
+    P_MC,
     P_MOTOR_A,
+    P_MU,
+    P_NODE_C,
+    P_NODE_U,
     P_PITCH_ZERO0,
     P_RK4,
     P_TENSION_FD,
@@ -44,12 +55,19 @@ from uavbuoy_gym.layout import (
     S_TH,
     S_XB,
     S_XBD,
+    S_XU,
+    S_XUD,
     S_Y1,
     S_Y2,
     S_ZB,
     S_ZBD,
+    S_ZU,
+    S_ZUD,
     Y_ALDD,
     Y_AWT,
+    Y_AXIAL,
+    Y_DIST,
+    Y_DISTD,
     Y_TENSION,
     Y_THB,
     Y_THDD,
@@ -63,17 +81,22 @@ from uavbuoy_gym.layout import (
     Y_XBDD,
     Y_XU,
     Y_XUD,
+    Y_XUDD,
     Y_ZBDD,
     Y_ZETA,
     Y_ZETA_U,
     Y_ZU,
     Y_ZUD,
+    Y_ZUDD,
 )
 from uavbuoy_gym.params import PlantParams
 from uavbuoy_gym.sea import sea_point, surface_elevation
 from uavbuoy_gym.wind import wind_speed
 
-__all__ = ["derivatives", "initial_state", "plant_advance", "plant_outputs"]
+__all__ = [
+    "derivatives", "elastic_derivatives", "initial_state", "plant_advance", "plant_outputs",
+    "settle_cable",
+]
 
 
 @njit(cache=True)
@@ -105,6 +128,9 @@ def derivatives(
 def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
                   y: np.ndarray) -> None:
     """Fill ``y`` (layout ``Y_*``) with the algebraic outputs at the state ``s``."""
+    if p[P_CABLE_ELASTIC] > 0.5:
+        _elastic_outputs(s, p, waves, current, y)
+        return
     dt = p[P_DT]
     k = s[S_K]
     t = k * dt
@@ -150,6 +176,191 @@ def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     y[Y_ZU] = zu
     y[Y_ZETA_U] = surface_elevation(waves, xu, t, p[P_H])
     y[Y_TIME] = t
+    ald = s[S_ALD]
+    y[Y_XUDD] = xdd - p[P_L] * (sa * add + ca * ald * ald)
+    y[Y_ZUDD] = zdd + p[P_L] * (ca * add - sa * ald * ald)
+    y[Y_DIST] = p[P_L]
+    y[Y_DISTD] = 0.0
+    y[Y_AXIAL] = y[Y_TENSION]
+
+
+@njit(cache=True)
+def elastic_derivatives(
+    xb: float, zb: float, xu: float, zu: float, xbd: float, zbd: float, xud: float,
+    zud: float, th: float, y1: float, y2: float, t: float, first: bool,
+    p: np.ndarray, waves: np.ndarray, current: float,
+) -> tuple[float, ...]:
+    """:func:`derivatives` for the elastic cable (:mod:`uavbuoy_gym.cable`): the UAV's own
+    position and velocity replace alpha and its rate. Returns ``(x_b'', z_b'', x_u'', z_u'',
+    theta_u'', u1, u2, V_im, A_wt, zeta, v_wx, v_wz, slope, sin theta_b, T, r, r')``."""
+    zeta, vwx, vwz, slope = sea_point(waves, current, xb, zb, t, p[P_H])
+    if first and p[P_PITCH_ZERO0] > 0.5:
+        sb, cb = 0.0, 1.0
+    else:
+        sb, cb = buoy_pitch_sincos(slope, p)
+    u1 = min(max(y1, p[P_U1_MIN]), p[P_U1_MAX])
+    u2 = min(max(y2, -p[P_U2_MAX]), p[P_U2_MAX])
+    v_im, awt = immersion(zeta, zb, p)
+    xbdd, zbdd, xudd, zudd, thdd, tension, r, rd = elastic_accelerations(
+        xb, zb, xu, zu, xbd, zbd, xud, zud, th, u1, u2, sb, cb, v_im, awt, vwx, vwz, p,
+        wind_speed(t, p),
+    )
+    return (xbdd, zbdd, xudd, zudd, thdd, u1, u2, v_im, awt, zeta, vwx, vwz, slope, sb,
+            tension, r, rd)
+
+
+@njit(cache=True)
+def _elastic_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
+                     y: np.ndarray) -> None:
+    dt = p[P_DT]
+    k = s[S_K]
+    t = k * dt
+    xu, zu = s[S_XU], s[S_ZU]
+    d = elastic_derivatives(s[S_XB], s[S_ZB], xu, zu, s[S_XBD], s[S_ZBD], s[S_XUD], s[S_ZUD],
+                            s[S_TH], s[S_Y1], s[S_Y2], t, k == 0.0, p, waves, current)
+    xbdd, zbdd, xudd, zudd = d[0], d[1], d[2], d[3]
+    r, rd = d[15], d[16]
+    dx, dz = xu - s[S_XB], zu - s[S_ZB]
+    y[Y_XBDD] = xbdd
+    y[Y_ZBDD] = zbdd
+    # alpha'' from the relative acceleration: (dx a_z - dz a_x) / r^2 - 2 r' alpha' / r
+    y[Y_ALDD] = (dx * (zudd - zbdd) - dz * (xudd - xbdd)) / (r * r) - 2.0 * rd * s[S_ALD] / r
+    y[Y_THDD] = d[4]
+    y[Y_U1] = d[5]
+    y[Y_U2] = d[6]
+    y[Y_VIM] = d[7]
+    y[Y_AWT] = d[8]
+    y[Y_ZETA] = d[9]
+    y[Y_VWX] = d[10]
+    y[Y_VWZ] = d[11]
+    y[Y_THW] = math.atan(d[12])
+    y[Y_THB] = math.asin(d[13])
+    # the tension at the UAV by the rigid model's definition (its radial balance, spec 2.9), so
+    # that the two cables report the same quantity: it exceeds the axial force by the share of
+    # the cable's weight and inertia the UAV carries
+    ex, ez = dx / r, dz / r
+    st, ct = math.sin(s[S_TH]), math.cos(s[S_TH])
+    drag_radial = 0.0
+    if p[P_WIND_ON] > 0.5:
+        rx = wind_speed(t, p) - s[S_XUD]
+        rz = -s[S_ZUD]
+        drag_radial = p[P_AERO_KX] * rx * abs(rx) * ex + p[P_AERO_KZ] * rz * abs(rz) * ez
+    y[Y_TENSION] = (d[5] * (ez * ct + ex * st) + drag_radial
+                    - p[P_MU] * (xudd * ex + zudd * ez + p[P_G] * ez))
+    y[Y_AXIAL] = d[14]
+    y[Y_XUD] = xu / dt - s[S_M1X]
+    y[Y_ZUD] = zu / dt - s[S_M1Z]
+    y[Y_XU] = xu
+    y[Y_ZU] = zu
+    y[Y_ZETA_U] = surface_elevation(waves, xu, t, p[P_H])
+    y[Y_TIME] = t
+    y[Y_XUDD] = xudd
+    y[Y_ZUDD] = zudd
+    y[Y_DIST] = r
+    y[Y_DISTD] = rd
+
+
+@njit(cache=True)
+def _elastic_rates(x: tuple, y1: float, y2: float, t: float, p: np.ndarray,
+                   waves: np.ndarray, current: float) -> tuple:
+    # x = (x_b, z_b, x_u, z_u, x_b', z_b', x_u', z_u', theta_u, omega_u): its time derivative
+    d = elastic_derivatives(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], y1, y2, t,
+                            False, p, waves, current)
+    return (x[4], x[5], x[6], x[7], d[0], d[1], d[2], d[3], x[9], d[4])
+
+
+@njit(cache=True)
+def _axpy(x: tuple, a: float, v: tuple) -> tuple:
+    return (x[0] + a * v[0], x[1] + a * v[1], x[2] + a * v[2], x[3] + a * v[3],
+            x[4] + a * v[4], x[5] + a * v[5], x[6] + a * v[6], x[7] + a * v[7],
+            x[8] + a * v[8], x[9] + a * v[9])
+
+
+@njit(cache=True)
+def _rk4_combine(x: tuple, w: float, k1: tuple, k2: tuple, k3: tuple, k4: tuple) -> tuple:
+    return _axpy(x, w, (
+        k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0], k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1],
+        k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2], k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3],
+        k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4], k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5],
+        k1[6] + 2.0 * (k2[6] + k3[6]) + k4[6], k1[7] + 2.0 * (k2[7] + k3[7]) + k4[7],
+        k1[8] + 2.0 * (k2[8] + k3[8]) + k4[8], k1[9] + 2.0 * (k2[9] + k3[9]) + k4[9],
+    ))
+
+
+#: substeps into which a step that crosses r = l is split again: the tension's kink there
+#: costs RK4 its order, an O(h^2) energy error per transition that this shrinks 256-fold
+CABLE_REFINE = 16
+
+
+@njit(cache=True)
+def _stretched(x: tuple, length: float) -> bool:
+    dx = x[2] - x[0]
+    dz = x[3] - x[1]
+    return dx * dx + dz * dz > length * length
+
+
+@njit(cache=True)
+def _rk4_elastic(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float,
+                 y1: float, y2: float, t0: float, p: np.ndarray, waves: np.ndarray,
+                 current: float) -> tuple:
+    # one RK4 step of length h from tau after the step start; the rotor lag is exact at
+    # every stage time (as in the rigid step)
+    tm = p[P_TM]
+    ah = math.exp(-(tau + 0.5 * h) / tm)
+    y1h = u1c + (y1 - u1c) * ah
+    y2h = u2c + (y2 - u2c) * ah
+    t = t0 + tau
+    k2 = _elastic_rates(_axpy(x, 0.5 * h, k1), y1h, y2h, t + 0.5 * h, p, waves, current)
+    k3 = _elastic_rates(_axpy(x, 0.5 * h, k2), y1h, y2h, t + 0.5 * h, p, waves, current)
+    a1 = math.exp(-(tau + h) / tm)
+    k4 = _elastic_rates(_axpy(x, h, k3), u1c + (y1 - u1c) * a1, u2c + (y2 - u2c) * a1,
+                        t + h, p, waves, current)
+    return _rk4_combine(x, h / 6.0, k1, k2, k3, k4)
+
+
+@njit(cache=True)
+def _lag_rates(x: tuple, tau: float, u1c: float, u2c: float, y1: float, y2: float,
+               t0: float, p: np.ndarray, waves: np.ndarray, current: float) -> tuple:
+    a0 = math.exp(-tau / p[P_TM])
+    return _elastic_rates(x, u1c + (y1 - u1c) * a0, u2c + (y2 - u2c) * a0, t0 + tau,
+                          p, waves, current)
+
+
+@njit(cache=True)
+def _elastic_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
+                     u1c: float, u2c: float, y: np.ndarray) -> None:
+    # RK4 over P_CABLE_NSUB substeps (the first stage of the first is the outputs'
+    # accelerations); a substep that takes the cable across r = l is redone in CABLE_REFINE
+    # pieces
+    dt = p[P_DT]
+    n = int(p[P_CABLE_NSUB])
+    h = dt / n
+    length = p[P_L]
+    t0 = s[S_K] * dt
+    y1, y2 = s[S_Y1], s[S_Y2]
+    x = (s[S_XB], s[S_ZB], s[S_XU], s[S_ZU], s[S_XBD], s[S_ZBD], s[S_XUD], s[S_ZUD],
+         s[S_TH], s[S_OM])
+    for j in range(n):
+        tau = j * h
+        if j == 0:
+            k1 = (x[4], x[5], x[6], x[7], y[Y_XBDD], y[Y_ZBDD], y[Y_XUDD], y[Y_ZUDD], x[9],
+                  y[Y_THDD])
+        else:
+            k1 = _lag_rates(x, tau, u1c, u2c, y1, y2, t0, p, waves, current)
+        x_new = _rk4_elastic(x, k1, tau, h, u1c, u2c, y1, y2, t0, p, waves, current)
+        if _stretched(x_new, length) != _stretched(x, length):
+            hf = h / CABLE_REFINE
+            x_new = _rk4_elastic(x, k1, tau, hf, u1c, u2c, y1, y2, t0, p, waves, current)
+            for i in range(1, CABLE_REFINE):
+                ti = tau + i * hf
+                ki = _lag_rates(x_new, ti, u1c, u2c, y1, y2, t0, p, waves, current)
+                x_new = _rk4_elastic(x_new, ki, ti, hf, u1c, u2c, y1, y2, t0, p, waves,
+                                     current)
+        x = x_new
+    s[S_XB], s[S_ZB], s[S_XU], s[S_ZU] = x[0], x[1], x[2], x[3]
+    s[S_XBD], s[S_ZBD], s[S_XUD], s[S_ZUD] = x[4], x[5], x[6], x[7]
+    s[S_TH], s[S_OM] = x[8], x[9]
+    s[S_AL], s[S_ALD] = elevation(x[2] - x[0], x[3] - x[1], x[6] - x[4], x[7] - x[5])
 
 
 @njit(cache=True)
@@ -164,6 +375,10 @@ def plant_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     """
     dt = p[P_DT]
     a = p[P_MOTOR_A]
+    if p[P_CABLE_ELASTIC] > 0.5:
+        _elastic_advance(s, p, waves, current, u1c, u2c, y)
+        _finish_step(s, p, u1c, u2c, y)
+        return
     xb, zb, al = s[S_XB], s[S_ZB], s[S_AL]
     xbd, zbd, ald = s[S_XBD], s[S_ZBD], s[S_ALD]
     th, om = s[S_TH], s[S_OM]
@@ -209,6 +424,16 @@ def plant_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
         s[S_ZBD] = zbd + dt * k1[1]
         s[S_ALD] = ald + dt * k1[2]
         s[S_OM] = om + dt * k1[3]
+    _finish_step(s, p, u1c, u2c, y)
+
+
+@njit(cache=True)
+def _finish_step(s: np.ndarray, p: np.ndarray, u1c: float, u2c: float,
+                 y: np.ndarray) -> None:
+    # rotor lag, backward-difference memories and the step counter, whatever the cable
+    dt = p[P_DT]
+    a = p[P_MOTOR_A]
+    y1, y2 = s[S_Y1], s[S_Y2]
     s[S_Y1] = a * y1 + (1.0 - a) * u1c
     s[S_Y2] = a * y2 + (1.0 - a) * u2c
     s[S_M1X] = y[Y_XU] / dt
@@ -250,12 +475,57 @@ def initial_state(
     zu = q[1] + l * math.sin(al)
     vxu = q_dot[0] - l * math.sin(al) * ald
     vzu = q_dot[1] + l * math.cos(al) * ald
+    if p.options.cable == "elastic":
+        s[S_XU], s[S_ZU], s[S_XUD], s[S_ZUD] = xu, zu, vxu, vzu
     # memories chosen so that the first backward difference equals the true UAV velocity
     s[S_M1X] = xu / dt - vxu
     s[S_M1Z] = zu / dt - vzu
     s[S_M2X] = vxu / dt
     s[S_M2Z] = vzu / dt
     return s
+
+
+@njit(cache=True)
+def settle_cable(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float) -> None:
+    """Stretch the elastic cable of an initial state ``s`` to the rigid model's tension.
+
+    The rigid model (:func:`derivatives`) gives the accelerations at ``s``; the UAV node's
+    equation of :func:`uavbuoy_gym.cable.elastic_accelerations` then gives the spring force
+    T_s that produces them, and the UAV is placed at r = l + T_s / k along the cable with the
+    rigid motion's velocity. Both models then start with the same accelerations, so the
+    cable's axial mode is not excited by the initial condition. A no-op for the rigid cable.
+    """
+    if p[P_CABLE_ELASTIC] < 0.5:
+        return
+    dt = p[P_DT]
+    t = s[S_K] * dt
+    xb, zb, al = s[S_XB], s[S_ZB], s[S_AL]
+    xbd, zbd, ald, th = s[S_XBD], s[S_ZBD], s[S_ALD], s[S_TH]
+    d = derivatives(xb, zb, al, xbd, zbd, ald, th, s[S_Y1], s[S_Y2], t, s[S_K] == 0.0,
+                    p, waves, current)
+    xdd, zdd, add, u1 = d[0], d[1], d[2], d[4]
+    ca, sa = math.cos(al), math.sin(al)
+    l = p[P_L]
+    axu = xdd - l * (sa * add + ca * ald * ald)
+    azu = zdd + l * (ca * add - sa * ald * ald)
+    fx = u1 * math.sin(th)
+    fz = u1 * math.cos(th) - (p[P_MU] + 0.5 * p[P_MC]) * p[P_G]
+    if p[P_WIND_ON] > 0.5:
+        dx_, dz_ = uav_drag(al, xbd, zbd, ald, wind_speed(t, p), p)
+        fx += dx_
+        fz += dz_
+    mu, c = p[P_NODE_U], p[P_NODE_C]
+    ts = (fx - mu * axu - c * xdd) * ca + (fz - mu * azu - c * zdd) * sa
+    r0 = l + max(ts, 0.0) / p[P_CABLE_K]
+    xu = xb + r0 * ca
+    zu = zb + r0 * sa
+    vxu = xbd - r0 * sa * ald
+    vzu = zbd + r0 * ca * ald
+    s[S_XU], s[S_ZU], s[S_XUD], s[S_ZUD] = xu, zu, vxu, vzu
+    s[S_M1X] = xu / dt - vxu
+    s[S_M1Z] = zu / dt - vzu
+    s[S_M2X] = vxu / dt
+    s[S_M2Z] = vzu / dt
 
 
 def new_outputs() -> np.ndarray:

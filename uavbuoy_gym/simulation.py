@@ -28,6 +28,9 @@ from uavbuoy_gym.layout import (
     S_ZB,
     S_ZBD,
     Y_ALDD,
+    Y_AXIAL,
+    Y_DIST,
+    Y_DISTD,
     Y_TENSION,
     Y_THB,
     Y_THW,
@@ -45,7 +48,7 @@ from uavbuoy_gym.layout import (
     Y_ZU,
 )
 from uavbuoy_gym.measurements import N_MEAS, measure
-from uavbuoy_gym.plant import initial_state, plant_advance, plant_outputs
+from uavbuoy_gym.plant import initial_state, plant_advance, plant_outputs, settle_cable
 from uavbuoy_gym.scenario import Scenario
 from uavbuoy_gym.setpoint import setpoint_rate, setpoint_value
 
@@ -121,6 +124,9 @@ def _trace_from_log(log: np.ndarray, sc: Scenario, law_outputs: tuple[str, ...])
         "u1": log[:, o + Y_U1],
         "u2": log[:, o + Y_U2],
         "tension": log[:, o + Y_TENSION],
+        "cable_force": log[:, o + Y_AXIAL],
+        "r": log[:, o + Y_DIST],
+        "r_dot": log[:, o + Y_DISTD],
         "V_bar": log[:, LOG_VBAR],
         "V_im": log[:, o + Y_VIM],
         "immersion_ratio": log[:, o + Y_VIM] / sc.plant.buoy.volume,
@@ -171,7 +177,8 @@ def simulate(
     sp, sp_offset, sp_tau = scenario.packed_setpoint()
     pitch_gains = (pitch or PitchLoopGains()).pack(p.uav.inertia, dt)
     log = np.zeros((n_steps + 1, N_LOG))
-    _run(law, gains, law_state.copy(), s, scenario.packed_plant(), scenario.packed_sea(),
-         scenario.sea.current, sp, sp_offset, sp_tau, scenario.altitude_ref(), pitch_gains,
-         n_steps, log)
+    packed, waves = scenario.packed_plant(), scenario.packed_sea()
+    settle_cable(s, packed, waves, scenario.sea.current)
+    _run(law, gains, law_state.copy(), s, packed, waves, scenario.sea.current, sp, sp_offset,
+         sp_tau, scenario.altitude_ref(), pitch_gains, n_steps, log)
     return _trace_from_log(log, scenario, law_outputs)

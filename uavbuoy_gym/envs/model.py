@@ -16,7 +16,7 @@ from uavbuoy_gym.envs.config import EnvConfig, resolve_scenario
 from uavbuoy_gym.envs.observation import observation_entries
 from uavbuoy_gym.feasibility import feasible_speed_range
 from uavbuoy_gym.layout import N_STATE
-from uavbuoy_gym.plant import initial_state
+from uavbuoy_gym.plant import initial_state, settle_cable
 from uavbuoy_gym.scenario import ConfigError, Scenario
 from uavbuoy_gym.sea import Sea, WaveComponent
 from uavbuoy_gym.setpoint import SpeedProfile
@@ -219,8 +219,11 @@ class EnvModel:
         q0, qd0 = sc.initial_buoy()
         theta0, thrust0 = sc.initial_pitch_and_thrust()
         row[:] = 0.0
-        row[core.W_S:core.W_S + N_STATE] = initial_state(sc.plant, q0, qd0, theta0,
-                                                          sc.initial.omega_u, thrust0)
+        waves[:] = sc.packed_sea()
+        state = row[core.W_S:core.W_S + N_STATE]
+        state[:] = initial_state(sc.plant, q0, qd0, theta0, sc.initial.omega_u, thrust0)
+        if sc.plant.options.cable == "elastic":
+            settle_cable(state, sc.packed_plant(), waves, sc.sea.current)
         steps, offset, _ = sc.packed_setpoint()
         sp = np.zeros((self.n_seg, 2))
         sp[:, 0] = np.inf
@@ -229,7 +232,6 @@ class EnvModel:
         row[core.W_SPOFF] = offset
         row[core.W_CUR] = sc.sea.current
         row[core.W_ZREF] = sc.altitude_ref()
-        waves[:] = sc.packed_sea()
 
     @staticmethod
     def episode_info(sc: Scenario) -> dict[str, Any]:
