@@ -98,6 +98,9 @@ class EnvConfig:
 
     scenario: str = "icra2021_c2"  # a scenario name in configs/scenarios, or a YAML path
     profile: Literal["default", "icra2021"] | None = "default"  # None: the scenario's own
+    # cable model (ModelOptions.cable): "rigid" (r = l, the paper) or "elastic" (slack-capable,
+    # uavbuoy_gym.cable; needs the rk4 integrator); None: the profile's
+    cable: Literal["rigid", "elastic"] | None = None
     control_frequency: Positive = 50.0  # agent steps per second (Hz)
     episode_duration: Positive | None = 60.0  # (s); None: the scenario's duration
     action_mode: Literal["thrust_pitch", "thrust_torque", "residual"] = "thrust_pitch"
@@ -155,4 +158,10 @@ def resolve_scenario(cfg: EnvConfig) -> Scenario:
     sc = load_scenario(path)
     if cfg.profile is not None and cfg.profile != sc.profile:
         sc = sc.with_profile(cfg.profile)
+    if cfg.cable is not None and cfg.cable != sc.plant.options.cable:
+        try:
+            sc = dataclasses.replace(sc, plant=sc.plant.with_options(cable=cfg.cable))
+        except ValidationError as exc:
+            why = "; ".join(e["msg"].removeprefix("Value error, ") for e in exc.errors())
+            raise ConfigError(f"cable: {cfg.cable!r} is not possible here: {why}") from None
     return sc

@@ -20,9 +20,11 @@ from uavbuoy_gym.layout import (
     N_OUTPUTS,
     N_PLANT_PARAMS,
     N_STATE,
+    P_CABLE_ELASTIC,
     P_DT,
     P_G,
     P_H,
+    P_L,
     P_MU,
     P_VOL,
     S_AL,
@@ -30,6 +32,8 @@ from uavbuoy_gym.layout import (
     S_OM,
     S_TH,
     S_XBD,
+    Y_AXIAL,
+    Y_DIST,
     Y_TENSION,
     Y_TIME,
     Y_U1,
@@ -125,8 +129,9 @@ E_PV0 = E_G0 + N_PITCH_GAINS  # preview horizons, then the observation scales
     # physical quantities and running metrics for ``info``
     O_T, O_V, O_VBAR, O_EV, O_ZU, O_EZ, O_TENSION, O_IMM, O_ALPHA, O_THETA, O_U1, O_U2,
     O_MEAN_EV, O_MEAN_EZ, O_IMPULSE, O_MIN_T, O_MIN_IMM, O_N_SLACK, O_N_HANG, O_N_FLY, O_N_UAV,
-) = range(35)
-N_OUT = 35
+    O_CABLE_FORCE, O_CABLE_STRETCH, O_CABLE_SLACK,
+) = range(38)
+N_OUT = 38
 #: ``info`` keys of the entries from O_COST on, in order
 INFO_KEYS = (
     "cost", "cost_slack_cable", "cost_buoy_hanging", "cost_fly_over", "cost_uav_water_contact",
@@ -134,6 +139,7 @@ INFO_KEYS = (
     "t", "V", "V_bar", "e_V", "z_u", "e_z", "tension", "immersion", "alpha", "theta_u", "u1",
     "u2", "mean_abs_eV_cm_s", "mean_abs_ez_cm", "thrust_impulse_Ns", "min_tension",
     "min_immersion", "n_slack_cable", "n_buoy_hanging", "n_fly_over", "n_uav_water_contact",
+    "cable_force", "cable_stretch", "cable_slack",
 )
 
 REASONS = ("", "slack_cable", "buoy_hanging", "fly_over", "uav_water_contact",
@@ -220,8 +226,9 @@ def _accumulate(row: np.ndarray, cfg: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def _fill_info(row: np.ndarray, out: np.ndarray) -> None:
+def _fill_info(row: np.ndarray, cfg: np.ndarray, out: np.ndarray) -> None:
     m = row[W_M:W_M + N_MEAS]
+    y = row[W_Y:W_Y + N_OUTPUTS]
     acc = row[W_ACC:W_ACC + N_ACC]
     out[O_T] = m[M_T]
     out[O_V] = m[M_V]
@@ -245,6 +252,11 @@ def _fill_info(row: np.ndarray, out: np.ndarray) -> None:
     out[O_N_HANG] = acc[A_N_HANG]
     out[O_N_FLY] = acc[A_N_FLY]
     out[O_N_UAV] = acc[A_N_UAV]
+    # the cable's own force (zero while the elastic cable is slack; the tension if rigid), the
+    # distance margin r - l (negative: slack by that much) and whether it is slack now
+    out[O_CABLE_FORCE] = y[Y_AXIAL]
+    out[O_CABLE_STRETCH] = y[Y_DIST] - cfg[E_P0 + P_L]
+    out[O_CABLE_SLACK] = y[Y_AXIAL] <= 0.0
 
 
 @njit(cache=True)
@@ -269,7 +281,7 @@ def reset_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, obs: np.ndarr
         _accumulate(row, cfg)
         _observe(row, cfg, waves[b], obs[b])
         out[b, :] = 0.0
-        _fill_info(row, out[b])
+        _fill_info(row, cfg, out[b])
 
 
 @njit(cache=True)
@@ -307,6 +319,7 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray,
     dt = p[P_DT]
     torque_mode = cfg[E_MODE] == MODE_THRUST_TORQUE
     t_floor = cfg[E_T_FLOOR]
+    elastic = p[P_CABLE_ELASTIC] > 0.5
     worst_taut = np.inf
     worst_hang = np.inf
     worst_fly = np.inf
@@ -329,6 +342,10 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray,
         tension = y[Y_TENSION]
         imm = y[Y_VIM] / p[P_VOL]
         worst_taut = min(worst_taut, taut_cable_margin(tension, t_floor))
+        if elastic:
+            # the tension at the UAV stays positive on a slack cable (the cable's weight):
+            # its own force is what tells slack
+            worst_taut = min(worst_taut, y[Y_AXIAL])
         worst_hang = min(worst_hang, hanging_margin(tension, s[S_AL], p),
                          imm - cfg[E_HANG_IMM] if cfg[E_HANG_IMM] > 0.0 else np.inf)
         worst_fly = min(worst_fly, fly_over_margin(imm, cfg[E_IMM_FLOOR]))
@@ -339,7 +356,7 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray,
         out[O_TERMINATED] = 1.0
         out[O_REASON] = R_NUMERIC
         out[O_REWARD] = -cfg[E_R_PENALTY]
-        _fill_info(row, out)  # the measurements (and the observation) are the last finite ones
+        _fill_info(row, cfg, out)  # the measurements (and the observation) are the last finite ones
         return
     _observe(row, cfg, waves, obs)
     c_slack = worst_taut <= 0.0
@@ -398,7 +415,7 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray,
     i = 3 + npv + 22
     obs[i] = action[0]
     obs[i + 1] = action[1]
-    _fill_info(row, out)
+    _fill_info(row, cfg, out)
 
 
 @njit(cache=True)

@@ -111,15 +111,16 @@ class RenderState:
     v_buoy: float  # buoy speed (m/s), text overlay
     v_ref: float  # reference speed (m/s), text overlay
     cable_slack: bool = False  # draw the cable as a sagging curve
+    # distance r between the attachment points (m): the elastic cable's UAV sits at r along
+    # alpha; None: at the cable length (the rigid cable)
+    distance: float | None = None
     tension_limit: float = 30.0  # full scale of the tension gauge (N)
 
     @property
     def uav_position(self) -> tuple[float, float]:
-        """UAV centre ``(x_u, z_u)`` (m) from the buoy, the cable angle and length."""
-        return (
-            self.x_b + self.cable_length * math.cos(self.alpha),
-            self.z_b + self.cable_length * math.sin(self.alpha),
-        )
+        """UAV centre ``(x_u, z_u)`` (m) from the buoy, the cable angle and the distance."""
+        r = self.cable_length if self.distance is None else self.distance
+        return self.x_b + r * math.cos(self.alpha), self.z_b + r * math.sin(self.alpha)
 
 
 def _load_font(size: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:

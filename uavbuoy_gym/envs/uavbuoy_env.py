@@ -11,7 +11,17 @@ import numpy as np
 from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import make_config
 from uavbuoy_gym.envs.model import EnvModel
-from uavbuoy_gym.layout import N_STATE, S_AL, S_TH, S_XB, S_ZB, Y_TIME
+from uavbuoy_gym.layout import (
+    N_OUTPUTS,
+    N_STATE,
+    S_AL,
+    S_TH,
+    S_XB,
+    S_ZB,
+    Y_AXIAL,
+    Y_DIST,
+    Y_TIME,
+)
 from uavbuoy_gym.measurements import M_TENSION, M_THB, M_U1, M_V, M_VBAR
 from uavbuoy_gym.scenario import ConfigError
 
@@ -218,6 +228,7 @@ class UAVBuoyEnv(gym.Env):
         row = self._ws[0]
         s = row[core.W_S:core.W_S + N_STATE]
         m = row[core.W_M:]
+        y = row[core.W_Y:core.W_Y + N_OUTPUTS]
         plant = self.scenario.plant
         return RenderState(
             t=float(row[core.W_Y + Y_TIME]), x_b=float(s[S_XB]), z_b=float(s[S_ZB]),
@@ -226,6 +237,7 @@ class UAVBuoyEnv(gym.Env):
             buoy_length=plant.buoy.length, buoy_height=plant.buoy.height,
             buoy_pitch=float(m[M_THB]), waves=self._waves[0], mean_level=plant.water.mean_level,
             v_buoy=float(m[M_V]), v_ref=float(m[M_VBAR]),
+            cable_slack=bool(y[Y_AXIAL] <= 0.0), distance=float(y[Y_DIST]),
         )
 
     def render(self) -> np.ndarray | None:
