@@ -23,13 +23,20 @@ def trace_metrics(
     follows from the authors' traces): ``mean_abs_eV_cm_s`` = mean |x_b' - V-bar|,
     ``mean_abs_ez_cm`` = mean |z_u - z_u-bar|. Energies integrate the applied thrust through the
     two power models of :mod:`uavbuoy_gym.energy`. Violation times count the samples where a
-    margin is not positive (s); the taut-cable margin is taken against ``tension_floor`` (N).
+    margin is not positive (s); the taut-cable margin is taken against ``tension_floor`` (N)
+    and, with the elastic cable, is also gone whenever the cable's own force is zero (slack:
+    the tension at the UAV then still carries the cable's weight). ``max_cable_force_N`` and
+    ``min_stretch_m`` (min of r - l; negative: slack by that much) describe the cable itself.
     """
     t = np.asarray(cols["t"])
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     p = pack_plant(plant)
     tension = np.asarray(cols["tension"])
     taut = taut_cable_margin(tension, tension_floor)
+    force = np.asarray(cols.get("cable_force", tension))
+    if plant.options.cable == "elastic":
+        taut = np.minimum(taut, force)
+    stretch = np.asarray(cols.get("r", np.full(len(t), plant.cable.length))) - plant.cable.length
     hang = hanging_margin(tension, np.asarray(cols["alpha"]), p)
     fly = fly_over_margin(np.asarray(cols["immersion_ratio"]), 0.0)
     return {
@@ -43,4 +50,6 @@ def trace_metrics(
         "slack_time_s": dt * int(np.count_nonzero(taut <= 0.0)),
         "hanging_time_s": dt * int(np.count_nonzero(hang <= 0.0)),
         "fly_over_time_s": dt * int(np.count_nonzero(fly <= 0.0)),
+        "max_cable_force_N": float(force.max()),
+        "min_stretch_m": float(stretch.min()),
     }

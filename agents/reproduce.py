@@ -1,5 +1,6 @@
 """``uavbuoy reproduce``: cases C1 and C2 under the FSVC and the PID, Table II beside the paper's,
-under the ``icra2021`` profile and the ``default`` one, a CSV of the table and Figs. 3-6."""
+under the ``icra2021`` profile and the ``default`` one, a CSV of the table and Figs. 3-6, and
+the PID's slack phase in C2 on the rigid and on the slack-capable cable."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from agents.controllers import closed_loop
 from agents.files import write_text_atomic
 from agents.metrics import trace_metrics
 from agents.paper import TABLE_II
+from agents.slack_report import format_slack_report, slack_figure, slack_study
 from uavbuoy_gym.scenario import Scenario, load_scenario
 from uavbuoy_gym.simulation import Trace
 
@@ -164,6 +166,9 @@ def run(out_dir: str | Path = "out/reproduce", figures: bool = True) -> list[Rep
     print(format_env_table(erows))
     print()
     print(energy_note())
+    print()
+    study = slack_study(case_scenario("C2", "default"), "pid")
+    print(format_slack_report(study))
     write_table_csv(rows, out / "table2.csv")
     from agents.evaluation import EPISODE_COLUMNS, _csv_text
 
@@ -173,5 +178,6 @@ def run(out_dir: str | Path = "out/reproduce", figures: bool = True) -> list[Rep
 
         for path in paper_figures(rows, out):
             print(f"wrote {path}")
+        print(f"wrote {slack_figure(study, out / 'slack_pid_c2.png')}")
     print(f"wrote {out / 'table2.csv'}")
     return rows

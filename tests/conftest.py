@@ -7,6 +7,7 @@ several test modules read the same 60 s traces.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from pathlib import Path
 
@@ -36,9 +37,14 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
 @functools.cache
 def scenario(case: str, profile: str = "icra2021") -> Scenario:
-    """Case ``C1``/``C2`` of the paper under a physics profile."""
+    """Case ``C1``/``C2`` of the paper under a physics profile; ``"default-rigid"`` is the
+    default profile with the rigid cable."""
+    name, _, cable = profile.partition("-")
     sc = load_scenario(CASE_FILES[case])
-    return sc if sc.profile == profile else sc.with_profile(profile)
+    sc = sc if sc.profile == name else sc.with_profile(name)
+    if cable:
+        sc = dataclasses.replace(sc, plant=sc.plant.with_options(cable=cable))
+    return sc
 
 
 @functools.cache

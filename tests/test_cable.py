@@ -64,7 +64,14 @@ def test_default_tether_is_a_steel_wire_rope_of_the_stated_mass():
     # the env's 2 ms step needs no substep at the default stiffness, three at 16x
     assert p.cable_substeps == 1
     assert elastic(PlantParams(), 16.0).cable_substeps == 3
-    assert PlantParams().cable_substeps == 1
+    assert PlantParams().with_options(cable="rigid").cable_substeps == 1
+
+
+def test_default_profile_cable_is_elastic_and_the_papers_rigid():
+    from uavbuoy_gym.params import profile
+
+    assert profile("default").options.cable == "elastic"
+    assert profile("icra2021").options.cable == "rigid"
 
 
 def test_elastic_cable_needs_rk4():
@@ -121,11 +128,8 @@ def test_tension_is_a_tension_only_spring_damper(stretch, rate):
 
 
 @pytest.fixture(scope="module")
-def pid_c2(get_scenario):
-    sc = get_scenario("C2", "default")
-    rigid = closed_loop(sc, "pid")
-    slack = closed_loop(with_plant(sc, elastic(sc.plant)), "pid")
-    return rigid, slack
+def pid_c2(run_case):
+    return run_case("C2", "default-rigid", "pid")[0], run_case("C2", "default", "pid")[0]
 
 
 def test_pid_c2_goes_slack_and_the_force_is_zero_then(pid_c2):
@@ -142,6 +146,25 @@ def test_pid_c2_goes_slack_and_the_force_is_zero_then(pid_c2):
     taut = ~slack
     assert np.all(el["cable_force"][taut] >= 0.0)
     assert (el["r"][taut] - l).max() < 0.05
+
+
+def test_slack_report_numbers(get_scenario):
+    """The report ``uavbuoy reproduce`` prints: 0.348 s of negative tension on the rigid cable
+    against 7.47 s of slack in 14 phases, snaps above 1 kN, the UAV 2.65 m inside the cable
+    length at worst."""
+    from agents.slack_report import slack_metrics, slack_study
+
+    m = slack_metrics(slack_study(get_scenario("C2", "default")))
+    assert m["rigid_negative_s"] == pytest.approx(0.348)
+    assert m["rigid_min_tension_N"] == pytest.approx(-0.5859, abs=1e-4)
+    assert m["elastic_slack_s"] == pytest.approx(7.47)
+    assert m["elastic_slack_phases"] == 14
+    assert m["elastic_first_slack_s"] == pytest.approx(0.47, abs=0.005)
+    assert m["elastic_max_force_N"] == pytest.approx(1171.6, rel=1e-3)
+    assert m["elastic_max_slack_cm"] == pytest.approx(265.0, abs=0.1)
+    # while slack the UAV still carries part of the cable's weight: (m_c/2) g sin(alpha) order
+    assert 1.0 < m["elastic_uav_tension_while_slack_N"] < 2.5
+    assert m["elastic_mean_abs_eV_cm_s"] > 1.5 * m["rigid_mean_abs_eV_cm_s"]
 
 
 def test_pid_c2_slack_phase_report(pid_c2):
@@ -165,7 +188,7 @@ def stiffness_study(get_scenario):
     out = {}
     g = FSVCGains.steady_start()
     for case in ("C1", "C2"):
-        sc = get_scenario(case, "default")
+        sc = get_scenario(case, "default-rigid")
         rigid = closed_loop(sc, "fsvc", g)
         errs = []
         for f in (1.0, 4.0, 16.0):
@@ -325,3 +348,99 @@ def test_stiff_cable_substeps_stay_stable():
     st, out = _open_loop(p, _slack_start(p, 4.0), 3.0)
     assert np.all(np.isfinite(st))
     assert (out[:, Y_DIST] - p.cable.length).max() < 0.01
+
+
+# --- through the env -----------------------------------------------------------------------
+
+ENV_ID = "uavbuoy/UAVBuoy-v0"
+NO_TERMINATION = {"terminate_on_slack": False, "terminate_on_hanging": False,
+                  "terminate_on_fly_over": False, "terminate_on_uav_water": False}
+
+
+def test_ten_minutes_of_random_actions_stay_finite():
+    """Uniform random thrust and pitch for 600 s, no termination: the UAV throws the cable
+    slack and snaps it taut thousands of times; nothing diverges."""
+    import gymnasium as gym
+
+    env = gym.make(ENV_ID, episode_duration=600.0, max_episode_steps=30000,
+                   termination=NO_TERMINATION)
+    assert env.unwrapped.scenario.plant.options.cable == "elastic"
+    env.reset(seed=1)
+    rng = np.random.default_rng(1)
+    slack, snaps, worst = 0, 0, 0.0
+    for k in range(30000):
+        obs, _, term, trunc, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+        assert np.all(np.isfinite(obs))
+        slack += info["cable_slack"]
+        worst = max(worst, info["cable_force"])
+        if term or trunc:
+            break
+    assert trunc and not term and k == 29999 and info["t"] == pytest.approx(600.0)
+    assert slack > 10000  # slack most of the time ...
+    assert 1e3 < worst < 1e5  # ... with kilonewton snaps, bounded
+
+
+def _pid_episode(**kwargs):
+    import gymnasium as gym
+
+    from agents.policies import PIDPolicy
+
+    env = gym.make(ENV_ID, scenario="icra2021_c2", random_phases=False, **kwargs)
+    pol = PIDPolicy.for_env(env)
+    obs, _ = env.reset(seed=0)
+    pol.reset()
+    infos = []
+    while True:
+        obs, _, term, trunc, info = env.step(pol.predict(obs)[0])
+        infos.append(info)
+        if term or trunc:
+            return term, trunc, infos
+
+
+def test_slack_terminates_by_default_and_is_a_cost_when_allowed():
+    term, _, infos = _pid_episode()
+    assert term and infos[-1]["termination_reason"] == "slack_cable"
+    assert infos[-1]["cable_slack"] == 1.0 or infos[-1]["cost_slack_cable"] == 1.0
+    # allowed: the episode runs on (the snaps then lift the buoy: eq. 6 hanging, allowed too)
+    term, trunc, infos = _pid_episode(termination=NO_TERMINATION)
+    assert trunc and not term and len(infos) == 3000
+    cost = np.array([i["cost_slack_cable"] for i in infos])
+    slack = np.array([i["cable_slack"] for i in infos])
+    force = np.array([i["cable_force"] for i in infos])
+    stretch = np.array([i["cable_stretch"] for i in infos])
+    assert slack.sum() > 100 and np.all(cost[slack == 1.0] == 1.0)
+    # slack: no force, the distance below the length (or above it by the damper's clamp)
+    assert np.all(force[slack == 1.0] == 0.0) and np.all(stretch[slack == 1.0] < 1e-3)
+    assert np.all(force[slack == 0.0] > 0.0) and stretch.min() < -1.0
+    assert infos[-1]["n_slack_cable"] == cost.sum()
+
+
+def test_rigid_cable_option_and_its_info():
+    import gymnasium as gym
+
+    env = gym.make(ENV_ID, cable="rigid")
+    assert env.unwrapped.scenario.plant.options.cable == "rigid"
+    _, info = env.reset(seed=0)
+    assert info["cable_stretch"] == 0.0 and info["cable_force"] == info["tension"]
+
+
+def test_render_state_shows_the_slack_cable():
+    import gymnasium as gym
+
+    env = gym.make(ENV_ID, scenario="icra2021_c2", random_phases=False,
+                   termination={"terminate_on_slack": False})
+    from agents.policies import PIDPolicy
+
+    pol = PIDPolicy.for_env(env)
+    obs, _ = env.reset(seed=0)
+    states = []
+    for _ in range(300):
+        obs, *_ = env.step(pol.predict(obs)[0])
+        states.append(env.unwrapped.render_state())
+    slack = [s for s in states if s.cable_slack]
+    assert slack and all(s.distance < 7.001 for s in slack)
+    taut = [s for s in states if not s.cable_slack]
+    assert taut and all(s.distance > 7.0 for s in taut)
+    s = slack[-1]
+    x_u, z_u = s.uav_position
+    assert math.hypot(x_u - s.x_b, z_u - s.z_b) == pytest.approx(s.distance)

@@ -91,10 +91,11 @@ def test_simulate_unknown_controller_is_a_usage_error(tmp_path, capsys):
 def _check_table(path):
     rows = list(csv.DictReader(path.open()))
     assert list(rows[0]) == ["profile", "case", "controller", "metric", "ours", "paper"]
-    # 2 profiles x 2 cases x 2 controllers x 10 metrics
-    assert len(rows) == 80
+    # 2 profiles x 2 cases x 2 controllers x 12 metrics
+    assert len(rows) == 96
     keys = {(r["profile"], r["case"], r["controller"], r["metric"]): r for r in rows}
-    assert len(keys) == 80
+    assert len(keys) == 96
+    assert float(keys[("default", "C2", "pid", "slack_time_s")]["ours"]) == pytest.approx(7.47)
     c1_fsvc = keys[("icra2021", "C1", "fsvc", "mean_abs_eV_cm_s")]
     assert float(c1_fsvc["ours"]) == pytest.approx(1.25324, abs=1e-5)
     assert float(c1_fsvc["paper"]) == 1.3
@@ -111,12 +112,15 @@ def _check_table(path):
 
 
 def test_reproduce_without_figures(tmp_path, capsys):
-    """``uavbuoy reproduce --no-figures``: table2.csv with 80 rows (profile x case x controller
-    x metric, the paper's value beside V, z_u and energy), Table II printed, no PNG."""
+    """``uavbuoy reproduce --no-figures``: table2.csv with 96 rows (profile x case x controller
+    x metric, the paper's value beside V, z_u and energy), Table II and the slack report
+    printed, no PNG."""
     assert main(["reproduce", "--no-figures", "--out", str(tmp_path)]) == 0
     printed = capsys.readouterr().out
     assert "Table II, `icra2021` profile" in printed and "Table II, `default` profile" in printed
     assert "| C1 | 19.96 [20.0] | 1.25 [1.3] | 16.55 [16.1] | 1.77 [1.8] |" in printed
+    assert "| time the cable carries no tension (s) | 0.348 (T < 0) | 7.470 (slack, in 14 " \
+        "phases) |" in printed
     _check_table(tmp_path / "table2.csv")
     assert not list(tmp_path.glob("*.png"))
 
@@ -131,7 +135,7 @@ def test_reproduce_with_figures(tmp_path, capsys):
     _check_table(tmp_path / "table2.csv")
     names = sorted(p.name for p in tmp_path.glob("*.png"))
     assert names == ["fig3_velocity_altitude.png", "fig4_alpha_theta.png",
-                     "fig5_constraints.png", "fig6_commands.png"]
+                     "fig5_constraints.png", "fig6_commands.png", "slack_pid_c2.png"]
     for name in names:
         data = (tmp_path / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000

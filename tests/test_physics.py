@@ -38,9 +38,18 @@ from uavbuoy_gym.hydro import immersion, ittc57
 from uavbuoy_gym.layout import (
     N_MECH,
     N_OUTPUTS,
+    S_OM,
+    S_TH,
+    S_XB,
     S_XBD,
+    S_XU,
+    S_XUD,
     S_ZB,
+    S_ZBD,
+    S_ZU,
+    S_ZUD,
     Y_AWT,
+    Y_AXIAL,
     Y_TENSION,
     Y_U1,
     Y_VIM,
@@ -49,7 +58,7 @@ from uavbuoy_gym.layout import (
     pack_plant,
 )
 from uavbuoy_gym.params import PlantParams, profile
-from uavbuoy_gym.plant import initial_state, plant_advance, plant_outputs
+from uavbuoy_gym.plant import initial_state, plant_advance, plant_outputs, settle_cable
 from uavbuoy_gym.sea import (
     WAVE_K,
     WAVE_OMEGA,
@@ -366,7 +375,7 @@ def test_analytic_tension_matches_twice_differenced_uav_position(run_case, case)
     with the UAV acceleration from central second differences of the logged x_u, z_u.
     Measured: max 8.3e-5 N (C1, at t = 0.5 s where alpha-bar'' switches on), 4.3e-5 N (C2);
     RMS 1.4e-6 N and 2.0e-6 N."""
-    tr, _ = run_case(case, "default", "fsvc")
+    tr, _ = run_case(case, "default-rigid", "fsvc")
     dt = 0.002
     xu, zu = tr["x_u"], tr["z_u"]
     ax = (xu[2:] - 2 * xu[1:-1] + xu[:-2]) / dt**2
@@ -412,21 +421,28 @@ def _open_loop(sc, dt, integrator, duration=1.0, u1c=21.0, record=False):
     theta0, w0 = sc.initial_pitch_and_thrust()
     s = initial_state(p, q0, (2.0, qd0[1], qd0[2]), theta0, 0.0, w0)
     v, waves = pack_plant(p), sc.packed_sea()
+    settle_cable(s, v, waves, 0.0)
     y = np.zeros(N_OUTPUTS)
     rows = []
     for _ in range(round(duration / dt)):
         plant_outputs(s, v, waves, 0.0, y)
         if record:
             rows.append((y[Y_VIM], s[S_XBD] - y[Y_VWX], y[Y_U1], y[Y_ZETA] - s[S_ZB],
-                         y[Y_AWT], y[Y_TENSION]))
+                         y[Y_AWT], y[Y_TENSION], y[Y_AXIAL]))
         plant_advance(s, v, waves, 0.0, u1c, 0.0, y)
+    if p.options.cable == "elastic":
+        return s[ELASTIC_MECH].copy(), np.array(rows)
     return s[:N_MECH].copy(), np.array(rows)
+
+
+#: the integrated states of the elastic cable
+ELASTIC_MECH = [S_XB, S_ZB, S_XU, S_ZU, S_XBD, S_ZBD, S_XUD, S_ZUD, S_TH, S_OM]
 
 
 @pytest.fixture(scope="module")
 def c2_default(get_scenario):
-    """Case C2 under the default profile (RK4)."""
-    return get_scenario("C2", "default")
+    """Case C2 under the default profile (RK4) with the rigid cable."""
+    return get_scenario("C2", "default-rigid")
 
 
 @pytest.fixture(scope="module")
@@ -463,6 +479,24 @@ def test_integrator_convergence_order(c2_default, fine_solution, integrator, ord
     for order in orders:
         assert order_range[0] <= order <= order_range[1], (errs, orders)
     assert errs[1] == pytest.approx(err_2ms, rel=0.1)
+
+
+def test_elastic_cable_integrator_order(get_scenario):
+    """The same open-loop run with the elastic cable (taut throughout: smooth): RK4 order 4 in
+    the positions of the buoy and the UAV for h = 2, 1, 0.5 ms against 0.0625 ms. Measured
+    1.55e-8, 9.59e-10, 5.94e-11 m: orders 4.01, 4.01. The UAV's velocity carries the axial
+    mode's ringing (277 rad/s, omega h = 0.55 at 2 ms) and is not yet asymptotic there
+    (3.9e-7, 1.5e-8, 2.2e-9 m/s); at 4 ms the step splits itself in two."""
+    sc = get_scenario("C2", "default")
+    assert sc.plant.options.cable == "elastic"
+    ref, rows = _open_loop(sc, 0.0000625, "rk4", record=True)
+    assert rows[:, 6].min() > 4.0  # taut throughout: the cable's force stays above 4 N
+    errs = [np.max(np.abs(_open_loop(sc, h, "rk4")[0][:4] - ref[:4]))
+            for h in (0.002, 0.001, 0.0005)]
+    orders = [math.log2(errs[i] / errs[i + 1]) for i in range(2)]
+    for order in orders:
+        assert 3.8 <= order <= 4.3, (errs, orders)
+    assert errs[0] == pytest.approx(1.55e-8, rel=0.05)
 
 
 # --------------------------------------------------------------------------------------

@@ -180,21 +180,28 @@ def test_cable_stays_taut(run_case, case, controller):
     assert m["min_immersion"] >= 0.19 and m["max_immersion"] <= 0.29
 
 
-# regression pins of the default (physically consistent) profile, measured
+# regression pins of the default (physically consistent) profile, measured: with its elastic,
+# slack-capable cable, and with the rigid one
 DEFAULT_PROFILE = {
-    ("C1", "pid"): (19.489015, 19.350782, 61.504684),
-    ("C1", "fsvc"): (1.303509, 1.636282, 62.401227),
-    ("C2", "pid"): (25.013488, 35.688848, 60.565399),
-    ("C2", "fsvc"): (2.011831, 5.304413, 62.395419),
+    ("default", "C1", "pid"): (19.488165, 19.349832, 61.504462),
+    ("default", "C1", "fsvc"): (1.303398, 1.639873, 62.401224),
+    ("default", "C2", "pid"): (40.997198, 42.515490, 61.480020),
+    ("default", "C2", "fsvc"): (2.011765, 5.306327, 62.395405),
+    ("default-rigid", "C1", "pid"): (19.489015, 19.350782, 61.504684),
+    ("default-rigid", "C1", "fsvc"): (1.303509, 1.636282, 62.401227),
+    ("default-rigid", "C2", "pid"): (25.013488, 35.688848, 60.565399),
+    ("default-rigid", "C2", "fsvc"): (2.011831, 5.304413, 62.395419),
 }
 
 
-@pytest.mark.parametrize(("case", "controller"), CELLS)
-def test_default_profile_table2_regression(run_case, case, controller):
-    """Regression pins of Table II under the default profile (rod cable, heave friction, RK4):
-    V and z_u errors and energy to 1e-3 relative."""
-    _, m = run_case(case, "default", controller)
-    v, z, e = DEFAULT_PROFILE[(case, controller)]
+@pytest.mark.parametrize(("profile", "case", "controller"), list(DEFAULT_PROFILE))
+def test_default_profile_table2_regression(run_case, profile, case, controller):
+    """Regression pins of Table II under the default profile (rod cable, heave friction, RK4),
+    elastic and rigid cable: V and z_u errors and energy to 1e-3 relative. The cable model
+    matters only where the cable goes slack: the PID in C2 (slack 7.47 s in all, against
+    0.348 s of negative tension on the rigid cable)."""
+    _, m = run_case(case, profile, controller)
+    v, z, e = DEFAULT_PROFILE[(profile, case, controller)]
     assert m["mean_abs_eV_cm_s"] == pytest.approx(v, rel=1e-3)
     assert m["mean_abs_ez_cm"] == pytest.approx(z, rel=1e-3)
     assert m["energy_kJ"] == pytest.approx(e, rel=1e-3)

@@ -167,7 +167,7 @@ class ModelOptions:
     # cable model: "rigid" = r = l always (the paper, eq_dynamic_model_expended; tension may go
     # negative); "elastic" = a tension-only spring-damper, the UAV a free body while slack
     # (uavbuoy_gym.cable). "elastic" needs the RK4 integrator
-    cable: Literal["rigid", "elastic"] = "rigid"
+    cable: Literal["rigid", "elastic"] = "elastic"
     # the elastic cable's axial mode sets the step: the plant step is split into substeps of
     # at most this value of omega_axial * h (-); RK4 is stable below 2.83 on the imaginary axis
     cable_max_omega_h: Annotated[float, Field(gt=0, le=2.5)] = 1.0
@@ -295,6 +295,7 @@ class PlantParams:
 
 _ICRA2021_OPTIONS = ModelOptions(
     integrator="euler",
+    cable="rigid",
     dt=0.002,
     cable_inertia="authors",
     heave_friction="surge_copy",
