@@ -40,8 +40,19 @@ SCENARIOS = {
 CONTROLLERS = ("fsvc", "pid")
 METRICS = {"eV": "mean_abs_eV_cm_s", "ez": "mean_abs_ez_cm"}
 
+#: switches that cannot be flipped alone, and what their row flips with them
+REQUIRES: dict[str, dict[str, object]] = {"cable": {"integrator": "rk4"}}
+
 #: switch -> (spec section / paper equation, why the default value is the consistent one)
 SWITCH_NOTES: dict[str, tuple[str, str]] = {
+    "cable": (
+        "eq_dynamic_model_expended (r = l); issue: slack-capable cable",
+        "The paper holds r = l and reports whatever tension that takes, negative included (the "
+        "PID in C2). 'elastic' is a tension-only spring-damper of a steel wire rope of the "
+        "stated mass (EA = 9.1e5 N, damping ratio 0.1), the UAV a free body while slack "
+        "(uavbuoy_gym.cable). Its row also flips the integrator to rk4, which it needs. Where "
+        "the cable stays taut it changes e_z by the static stretch T/k (0.04 mm).",
+    ),
     "integrator": (
         "spec 1, 11.1 (solver ode4 configured, every state a forward-Euler DiscreteIntegrator)",
         "The model has no continuous states, so ode4 never runs: every state is advanced by "
@@ -165,8 +176,9 @@ def run(scenarios: dict[str, Path] | None = None) -> list[DiffRow]:
     switches = differing_switches()
     rows = [DiffRow("(none)", "", "", _measure(cases))]
     for name in switches:
+        changes = {**REQUIRES.get(name, {}), name: getattr(dflt, name)}
         rows.append(DiffRow(name, repr(getattr(icra, name)), repr(getattr(dflt, name)),
-                            _measure(cases, **{name: getattr(dflt, name)})))
+                            _measure(cases, **changes)))
     everything = {name: getattr(dflt, name) for name in switches}
     flipped = dataclasses.replace(icra, **everything)
     if flipped != dflt:  # the differing fields are all there is to the default profile
