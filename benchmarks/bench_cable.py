@@ -52,6 +52,17 @@ def _time(fn, repeats: int) -> float:
     return min(best)
 
 
+def _interleaved(run, subjects: dict, rounds: int) -> dict[str, float]:
+    """Median of ``run(subject)`` over ``rounds``, the cables alternating, after a warm-up."""
+    for x in subjects.values():
+        run(x)
+    out: dict[str, list[float]] = {c: [] for c in subjects}
+    for _ in range(rounds):
+        for c, x in subjects.items():
+            out[c].append(run(x))
+    return {c: statistics.median(v) for c, v in out.items()}
+
+
 def simulation_cost(rounds: int) -> dict[str, float]:
     """Best-of-3 wall time of one 60 s FSVC run of C2, median over ``rounds`` (s)."""
     gains = FSVCGains.steady_start()
@@ -80,13 +91,7 @@ def env_step_cost(rounds: int, steps: int = 5000) -> dict[str, float]:
                 env.reset()
         return (time.perf_counter() - t0) / steps
 
-    for env in envs.values():
-        run(env)
-    out: dict[str, list[float]] = {c: [] for c in CABLES}
-    for _ in range(rounds):
-        for c in CABLES:
-            out[c].append(run(envs[c]))
-    return {c: statistics.median(v) for c, v in out.items()}
+    return _interleaved(run, envs, rounds)
 
 
 def vector_cost(rounds: int, n: int = 1024, steps: int = 50) -> dict[str, float]:
@@ -103,13 +108,7 @@ def vector_cost(rounds: int, n: int = 1024, steps: int = 50) -> dict[str, float]
             env.step(a)
         return n * steps / (time.perf_counter() - t0)
 
-    for env in envs.values():
-        run(env)
-    out: dict[str, list[float]] = {c: [] for c in CABLES}
-    for _ in range(rounds):
-        for c in CABLES:
-            out[c].append(run(envs[c]))
-    return {c: statistics.median(v) for c, v in out.items()}
+    return _interleaved(run, envs, rounds)
 
 
 def stiffness_study() -> list[tuple[float, int, float, float, float]]:

@@ -100,6 +100,22 @@ __all__ = [
 
 
 @njit(cache=True)
+def _buoy_inputs(xb: float, zb: float, y1: float, y2: float, t: float, first: bool,
+                 p: np.ndarray, waves: np.ndarray, current: float) -> tuple:
+    # what both cable models need at one point: the sea at the buoy, its pitch, the
+    # saturated actuator outputs and the immersion
+    zeta, vwx, vwz, slope = sea_point(waves, current, xb, zb, t, p[P_H])
+    if first and p[P_PITCH_ZERO0] > 0.5:
+        sb, cb = 0.0, 1.0
+    else:
+        sb, cb = buoy_pitch_sincos(slope, p)
+    u1 = min(max(y1, p[P_U1_MIN]), p[P_U1_MAX])
+    u2 = min(max(y2, -p[P_U2_MAX]), p[P_U2_MAX])
+    v_im, awt = immersion(zeta, zb, p)
+    return zeta, vwx, vwz, slope, sb, cb, u1, u2, v_im, awt
+
+
+@njit(cache=True)
 def derivatives(
     xb: float, zb: float, al: float, xbd: float, zbd: float, ald: float, th: float,
     y1: float, y2: float, t: float, first: bool,
@@ -111,14 +127,8 @@ def derivatives(
     model forces theta_b(0) = 0 there). Returns ``(x_b'', z_b'', alpha'', theta_u'', u1, u2,
     V_im, A_wt, zeta, v_wx, v_wz, slope, sin theta_b)`` where slope = tan theta_w.
     """
-    zeta, vwx, vwz, slope = sea_point(waves, current, xb, zb, t, p[P_H])
-    if first and p[P_PITCH_ZERO0] > 0.5:
-        sb, cb = 0.0, 1.0
-    else:
-        sb, cb = buoy_pitch_sincos(slope, p)
-    u1 = min(max(y1, p[P_U1_MIN]), p[P_U1_MAX])
-    u2 = min(max(y2, -p[P_U2_MAX]), p[P_U2_MAX])
-    v_im, awt = immersion(zeta, zb, p)
+    zeta, vwx, vwz, slope, sb, cb, u1, u2, v_im, awt = _buoy_inputs(
+        xb, zb, y1, y2, t, first, p, waves, current)
     xdd, zdd, add, thdd = accelerations(al, xbd, zbd, ald, th, u1, u2, sb, cb, v_im, awt,
                                         vwx, vwz, p, wind_speed(t, p))
     return xdd, zdd, add, thdd, u1, u2, v_im, awt, zeta, vwx, vwz, slope, sb
@@ -193,14 +203,8 @@ def elastic_derivatives(
     """:func:`derivatives` for the elastic cable (:mod:`uavbuoy_gym.cable`): the UAV's own
     position and velocity replace alpha and its rate. Returns ``(x_b'', z_b'', x_u'', z_u'',
     theta_u'', u1, u2, V_im, A_wt, zeta, v_wx, v_wz, slope, sin theta_b, T, r, r')``."""
-    zeta, vwx, vwz, slope = sea_point(waves, current, xb, zb, t, p[P_H])
-    if first and p[P_PITCH_ZERO0] > 0.5:
-        sb, cb = 0.0, 1.0
-    else:
-        sb, cb = buoy_pitch_sincos(slope, p)
-    u1 = min(max(y1, p[P_U1_MIN]), p[P_U1_MAX])
-    u2 = min(max(y2, -p[P_U2_MAX]), p[P_U2_MAX])
-    v_im, awt = immersion(zeta, zb, p)
+    zeta, vwx, vwz, slope, sb, cb, u1, u2, v_im, awt = _buoy_inputs(
+        xb, zb, y1, y2, t, first, p, waves, current)
     xbdd, zbdd, xudd, zudd, thdd, tension, r, rd = elastic_accelerations(
         xb, zb, xu, zu, xbd, zbd, xud, zud, th, u1, u2, sb, cb, v_im, awt, vwx, vwz, p,
         wind_speed(t, p),
