@@ -53,7 +53,9 @@ class UAVBuoyEnv(gym.Env):
     (hanging) and does not jump over a wave (fly-over). Waves are linear deep-water components
     with Stokes drift and currents. The physics runs at its own step (2 ms) with several
     substeps per control step; the paper's inner pitch loop runs inside the env at the physics
-    rate in the default action mode.
+    rate in the default action mode. The cable is elastic and can go slack (`cable="elastic"`,
+    the `default` profile's: a tension-only spring-damper, the UAV a free body while slack) or
+    rigid as in the paper (`cable="rigid"`, the `icra2021` profile's).
 
     ## Action Space
 
@@ -101,28 +103,33 @@ class UAVBuoyEnv(gym.Env):
     ## Episode End
 
     Termination (`terminated=True`, `info["termination_reason"]`), each switchable in
-    `termination`: `slack_cable` (T <= `tension_floor`, 0 N), `buoy_hanging` (T >= (m_b + m_c) g /
+    `termination`: `slack_cable` (T <= `tension_floor`, 0 N, or the elastic cable's own force
+    is zero), `buoy_hanging` (T >= (m_b + m_c) g /
     sin(alpha), eq. 6), `fly_over` (V_im / V_b <= `immersion_floor`, eq. 7), `uav_water_contact`
     (UAV below the surface), `numerical_failure` (a non-finite state; always). Constraints are
     checked at every physics substep. Truncation: only the time limit, `episode_duration`
     (60 s, 3000 steps at 50 Hz). `info["cost"]` is the number of constraints violated during the
     step (Safety-Gymnasium convention), with `info["cost_<reason>"]` per constraint.
     `info["is_success"]` (at the episode end): no violation and mean |e_V| below
-    `success_max_velocity_error`.
+    `success_max_velocity_error`. Every step `info` also has the cable's own force
+    `cable_force` (N, zero when slack), `cable_stretch` (r - l, m; negative when slack) and
+    `cable_slack` (1.0 or 0.0); with `terminate_on_slack=False` a slack cable is a cost, not an
+    end.
 
     ## Arguments
 
     Every field of `uavbuoy_gym.envs.config.EnvConfig` is a keyword of `gymnasium.make`, and
     `config="file.yaml"` reads them from a file first. Main ones: `scenario` (a name in
     `configs/scenarios` or a YAML path; default `icra2021_c2`), `profile` (`default` or
-    `icra2021`), `control_frequency` (50 Hz), `episode_duration` (60 s), `action_mode`,
+    `icra2021`), `cable` (`rigid` or `elastic`; default the profile's), `control_frequency` (50 Hz), `episode_duration` (60 s), `action_mode`,
     `setpoint`, `random_phases`, `reward`, `termination`, `render_mode`. When changing
     `episode_duration` or `control_frequency`, pass the matching `max_episode_steps` to
     `gymnasium.make` (or -1): the registered one is 3000.
 
     ## Version History
 
-    * v0: initial release.
+    * v0: initial release. The `default` profile's cable became the elastic, slack-capable one
+      before the first tagged release; `cable="rigid"` gives the earlier dynamics.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
