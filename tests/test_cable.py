@@ -28,7 +28,7 @@ from uavbuoy_gym.layout import (
     Y_DIST,
     pack_plant,
 )
-from uavbuoy_gym.params import CableParams, ModelOptions, PlantParams
+from uavbuoy_gym.params import ModelOptions, PlantParams
 from uavbuoy_gym.plant import initial_state, plant_advance, plant_outputs
 from uavbuoy_gym.scenario import Scenario
 from uavbuoy_gym.sea import WAVE_COLUMNS
@@ -75,7 +75,7 @@ def test_default_profile_cable_is_elastic_and_the_papers_rigid():
 
 
 def test_elastic_cable_needs_rk4():
-    with pytest.raises(ValueError, match="options.cable: 'elastic' needs options.integrator"):
+    with pytest.raises(ValueError, match=r"options\.cable: 'elastic' needs options\.integrator"):
         PlantParams(options=ModelOptions(integrator="euler", cable="elastic"))
 
 
@@ -367,15 +367,15 @@ def test_ten_minutes_of_random_actions_stay_finite():
     assert env.unwrapped.scenario.plant.options.cable == "elastic"
     env.reset(seed=1)
     rng = np.random.default_rng(1)
-    slack, snaps, worst = 0, 0, 0.0
-    for k in range(30000):
+    slack, worst, steps = 0, 0.0, 0
+    term = trunc = False
+    while not (term or trunc):
         obs, _, term, trunc, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
         assert np.all(np.isfinite(obs))
         slack += info["cable_slack"]
         worst = max(worst, info["cable_force"])
-        if term or trunc:
-            break
-    assert trunc and not term and k == 29999 and info["t"] == pytest.approx(600.0)
+        steps += 1
+    assert trunc and not term and steps == 30000 and info["t"] == pytest.approx(600.0)
     assert slack > 10000  # slack most of the time ...
     assert 1e3 < worst < 1e5  # ... with kilonewton snaps, bounded
 

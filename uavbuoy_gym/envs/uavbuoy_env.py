@@ -121,10 +121,11 @@ class UAVBuoyEnv(gym.Env):
     Every field of `uavbuoy_gym.envs.config.EnvConfig` is a keyword of `gymnasium.make`, and
     `config="file.yaml"` reads them from a file first. Main ones: `scenario` (a name in
     `configs/scenarios` or a YAML path; default `icra2021_c2`), `profile` (`default` or
-    `icra2021`), `cable` (`rigid` or `elastic`; default the profile's), `control_frequency` (50 Hz), `episode_duration` (60 s), `action_mode`,
-    `setpoint`, `random_phases`, `reward`, `termination`, `render_mode`. When changing
-    `episode_duration` or `control_frequency`, pass the matching `max_episode_steps` to
-    `gymnasium.make` (or -1): the registered one is 3000.
+    `icra2021`), `cable` (`rigid` or `elastic`; default the profile's), `control_frequency`
+    (50 Hz), `episode_duration` (60 s), `action_mode`, `setpoint`, `random_phases`, `reward`,
+    `termination`, `render_mode`. When changing `episode_duration` or `control_frequency`,
+    pass the matching `max_episode_steps` to `gymnasium.make` (or -1): the registered one is
+    3000.
 
     ## Version History
 
