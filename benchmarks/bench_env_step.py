@@ -6,6 +6,7 @@ ends, alternately in several rounds so that the machine's noise hits both alike.
 the two per-step costs is what to read; the target is at most 1.5 (aim: 1.0).
 
     python benchmarks/bench_env_step.py [--steps 20000] [--rounds 5] [--profile default]
+        [--cable rigid|elastic]
 """
 
 from __future__ import annotations
@@ -57,11 +58,14 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--profile", default="default", choices=("default", "icra2021"))
+    parser.add_argument("--cable", default=None, choices=("rigid", "elastic"),
+                        help="cable model (default: the profile's, elastic under default)")
     args = parser.parse_args()
-    r = run(args.steps, args.rounds, profile=args.profile)
+    r = run(args.steps, args.rounds, profile=args.profile, cable=args.cable)
     for key, value in machine_description().items():
         print(f"{key}: {value}")
-    print(f"UAVBuoy-v0 ({args.profile} profile, {r['substeps']} physics substeps): "
+    cable = args.cable or ("rigid" if args.profile == "icra2021" else "elastic")
+    print(f"UAVBuoy-v0 ({args.profile} profile, {cable} cable, {r['substeps']} physics substeps): "
           f"{r['uavbuoy_s'] * 1e6:.2f} us/step, {1 / r['uavbuoy_s']:.0f} steps/s")
     print(f"CartPole-v1: {r['cartpole_s'] * 1e6:.2f} us/step, {1 / r['cartpole_s']:.0f} steps/s")
     print(f"ratio UAVBuoy/CartPole: {r['ratio']:.2f} (target <= 1.5, aim 1.0)")

@@ -50,7 +50,7 @@ class PitchLoopGains:
         return g
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pitch_loop(
     theta_c: float, theta_u: float, omega_u: float, first: bool, g: np.ndarray, ps: np.ndarray
 ) -> float:

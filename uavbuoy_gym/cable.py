@@ -51,7 +51,7 @@ from uavbuoy_gym.layout import (
 __all__ = ["cable_tension", "elastic_accelerations", "elevation"]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cable_tension(
     dx: float, dz: float, dvx: float, dvz: float, p: np.ndarray
 ) -> tuple[float, float, float]:
@@ -66,14 +66,14 @@ def cable_tension(
     return max(p[P_CABLE_K] * stretch + p[P_CABLE_C] * rd, 0.0), r, rd
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def elevation(dx: float, dz: float, dvx: float, dvz: float) -> tuple[float, float]:
     """Cable elevation alpha = atan2(dz, dx) (rad) and its rate (rad/s) for the UAV-minus-buoy
     offset and relative velocity."""
     return math.atan2(dz, dx), (dx * dvz - dz * dvx) / (dx * dx + dz * dz)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def elastic_accelerations(
     xb: float, zb: float, xu: float, zu: float,
     xbd: float, zbd: float, xud: float, zud: float,

@@ -14,19 +14,19 @@ from uavbuoy_gym.layout import P_G, P_MB, P_MC
 ArrayLike = float | np.ndarray
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def taut_cable_margin(tension: ArrayLike, floor: float) -> ArrayLike:
     """T - T_floor (N). The paper's condition is T > 0; the authors' tension floor is 5 N."""
     return tension - floor
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hanging_margin(tension: ArrayLike, alpha: ArrayLike, p: np.ndarray) -> ArrayLike:
     """(m_b + m_c) g / sin(alpha) - T (N): the cable must not lift the buoy out of the water."""
     return (p[P_MB] + p[P_MC]) * p[P_G] / np.sin(alpha) - tension
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fly_over_margin(immersion: ArrayLike, floor: float) -> ArrayLike:
     """V_im / V_b - floor (-): the buoy must stay partly immersed (V_im > 0)."""
     return immersion - floor

@@ -30,7 +30,7 @@ from uavbuoy_gym.layout import (
 )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def solve_sym3(
     a11: float, a12: float, a13: float, a22: float, a23: float, a33: float,
     b1: float, b2: float, b3: float,
@@ -50,7 +50,7 @@ def solve_sym3(
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mass_matrix_entries(
     sb: float, cb: float, sa: float, ca: float, p: np.ndarray
 ) -> tuple[float, float, float, float, float, float]:
@@ -70,7 +70,7 @@ def mass_matrix(theta_b: float, alpha: float, p: np.ndarray) -> np.ndarray:
     return np.array([[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def uav_drag(
     alpha: float, xbd: float, zbd: float, ald: float, wind_x: float, p: np.ndarray
 ) -> tuple[float, float]:
@@ -84,7 +84,7 @@ def uav_drag(
     return p[P_AERO_KX] * rx * abs(rx), p[P_AERO_KZ] * rz * abs(rz)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def accelerations(
     alpha: float,
     xbd: float,
@@ -139,7 +139,7 @@ def accelerations(
     return xdd, zdd, add, u2 / p[P_JU]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def tension_radial(
     u1: float, alpha: float, theta_u: float, radial_accel: float, p: np.ndarray,
     drag_radial: float = 0.0,

@@ -34,13 +34,13 @@ def lowpass_cascade(bandwidths: tuple[float, ...], dt: float) -> tuple[np.ndarra
     return c2d_zoh([1.0], list(den), dt)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def dtf1_step(b1: float, a1: float, x: float, u: float) -> tuple[float, float]:
     """First-order strictly proper filter b1 / (z + a1): returns ``(y_k, x_{k+1})``."""
     return b1 * x, -a1 * x + u
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def dtf2_step(
     b1: float, b2: float, a1: float, a2: float, x1: float, x2: float, u: float
 ) -> tuple[float, float, float]:

@@ -40,7 +40,7 @@ def buoy_pitch(theta_w: float, p: np.ndarray) -> float:
     return min(max(theta_w, -lim), lim)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def buoy_pitch_sincos(slope: float, p: np.ndarray) -> tuple[float, float]:
     """(sin, cos) of the clipped buoy pitch atan(slope) without evaluating the angle.
 
@@ -53,7 +53,7 @@ def buoy_pitch_sincos(slope: float, p: np.ndarray) -> tuple[float, float]:
     return slope * c, c
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def immersion(zeta: float, z_b: float, p: np.ndarray) -> tuple[float, float]:
     """Immersed volume and wetted area of the cuboid, taken vertically at its centre.
 
@@ -69,20 +69,20 @@ def immersion(zeta: float, z_b: float, p: np.ndarray) -> tuple[float, float]:
     return v_im, lb * hb + 2.0 * lb * depth
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ittc57(reynolds: float) -> float:
     """ITTC-57 friction line C_F = 0.075 / (log10 Re - 2)^2 (-)."""
     d = math.log10(reynolds) - 2.0
     return 0.075 / (d * d)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def skin_friction_coefficient(speed: float, p: np.ndarray) -> float:
     """ITTC-57 coefficient at a relative speed, Re = l_b |v| / nu clamped below (-)."""
     return ittc57(max(p[P_LB] / p[P_NU] * abs(speed), p[P_RE_MIN]))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def added_mass_earth(s: float, c: float, p: np.ndarray) -> tuple[float, float, float]:
     """Buoy inertia with added mass in the earth frame, R M'_b R^T (spec 2.5), for a buoy
     pitch of sine ``s`` and cosine ``c``.
@@ -98,7 +98,7 @@ def added_mass_earth(s: float, c: float, p: np.ndarray) -> tuple[float, float, f
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def damping_earth(
     s: float, c: float, eta_x: float, eta_z: float, wetted_area: float, p: np.ndarray
 ) -> tuple[float, float, float]:

@@ -99,7 +99,7 @@ __all__ = [
 ]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _buoy_inputs(xb: float, zb: float, y1: float, y2: float, t: float, first: bool,
                  p: np.ndarray, waves: np.ndarray, current: float) -> tuple:
     # what both cable models need at one point: the sea at the buoy, its pitch, the
@@ -115,7 +115,7 @@ def _buoy_inputs(xb: float, zb: float, y1: float, y2: float, t: float, first: bo
     return zeta, vwx, vwz, slope, sb, cb, u1, u2, v_im, awt
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivatives(
     xb: float, zb: float, al: float, xbd: float, zbd: float, ald: float, th: float,
     y1: float, y2: float, t: float, first: bool,
@@ -194,7 +194,7 @@ def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     y[Y_AXIAL] = y[Y_TENSION]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def elastic_derivatives(
     xb: float, zb: float, xu: float, zu: float, xbd: float, zbd: float, xud: float,
     zud: float, th: float, y1: float, y2: float, t: float, first: bool,
@@ -264,7 +264,7 @@ def _elastic_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: f
     y[Y_DISTD] = rd
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _elastic_rates(x: tuple, y1: float, y2: float, t: float, p: np.ndarray,
                    waves: np.ndarray, current: float) -> tuple:
     # x = (x_b, z_b, x_u, z_u, x_b', z_b', x_u', z_u', theta_u, omega_u): its time derivative
@@ -273,14 +273,14 @@ def _elastic_rates(x: tuple, y1: float, y2: float, t: float, p: np.ndarray,
     return (x[4], x[5], x[6], x[7], d[0], d[1], d[2], d[3], x[9], d[4])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _axpy(x: tuple, a: float, v: tuple) -> tuple:
     return (x[0] + a * v[0], x[1] + a * v[1], x[2] + a * v[2], x[3] + a * v[3],
             x[4] + a * v[4], x[5] + a * v[5], x[6] + a * v[6], x[7] + a * v[7],
             x[8] + a * v[8], x[9] + a * v[9])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rk4_combine(x: tuple, w: float, k1: tuple, k2: tuple, k3: tuple, k4: tuple) -> tuple:
     return _axpy(x, w, (
         k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0], k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1],
@@ -296,14 +296,14 @@ def _rk4_combine(x: tuple, w: float, k1: tuple, k2: tuple, k3: tuple, k4: tuple)
 CABLE_REFINE = 16
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _stretched(x: tuple, length: float) -> bool:
     dx = x[2] - x[0]
     dz = x[3] - x[1]
     return dx * dx + dz * dz > length * length
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rk4_elastic(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float,
                  y1: float, y2: float, t0: float, p: np.ndarray, waves: np.ndarray,
                  current: float) -> tuple:
@@ -322,7 +322,7 @@ def _rk4_elastic(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: flo
     return _rk4_combine(x, h / 6.0, k1, k2, k3, k4)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _lag_rates(x: tuple, tau: float, u1c: float, u2c: float, y1: float, y2: float,
                t0: float, p: np.ndarray, waves: np.ndarray, current: float) -> tuple:
     a0 = math.exp(-tau / p[P_TM])

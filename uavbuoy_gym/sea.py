@@ -112,7 +112,7 @@ def sea_kinematics(
     return zeta, vx, vz, math.atan(slope)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sea_point(
     waves: np.ndarray, current: float, x: float, z: float, t: float, mean_level: float
 ) -> tuple[float, float, float, float]:
@@ -150,7 +150,7 @@ def sea_point(
     return zeta, vx, vz, slope
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def surface_elevation(waves: np.ndarray, x: float, t: float, mean_level: float) -> float:
     """Absolute surface elevation zeta(x, t) (m), eq_water_surface_elevation."""
     zeta = mean_level

@@ -51,9 +51,12 @@ def pack_wind(wind: Wind | None, v: np.ndarray) -> None:
         v[P_GUST0 + 3 * i:P_GUST0 + 3 * i + 3] = (g.amplitude, 2.0 * math.pi / g.period, g.phase)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def wind_speed(t: float, p: np.ndarray) -> float:
-    """w(t) along x (m/s) from the packed plant parameters."""
+    """w(t) along x (m/s) from the packed plant parameters; 0 without a wind (no drag then,
+    and four sines fewer in every derivative evaluation)."""
+    if p[P_WIND_ON] < 0.5:
+        return 0.0
     w = p[P_WIND_MEAN]
     for i in range(MAX_GUSTS):
         j = P_GUST0 + 3 * i

@@ -147,7 +147,7 @@ REASONS = ("", "slack_cable", "buoy_hanging", "fly_over", "uav_water_contact",
 R_NONE, R_SLACK, R_HANG, R_FLY, R_UAV, R_NUMERIC = range(6)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _finite(a: np.ndarray) -> bool:
     # an explicit loop: numba compiles no generator expressions
     for v in a:  # noqa: SIM110
@@ -208,7 +208,7 @@ def _observe(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, obs: np.ndarra
         obs[j] = min(max(v, -clip), clip)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _accumulate(row: np.ndarray, cfg: np.ndarray) -> None:
     """Running metrics at one physics sample."""
     y = row[W_Y:W_Y + N_OUTPUTS]
