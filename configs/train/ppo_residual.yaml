@@ -22,7 +22,7 @@ eval:                            # held-out evaluation: its own seed, so other s
 
 uavbuoy/UAVBuoy-v0:
   n_envs: 8
-  n_timesteps: !!float 2.5e6
+  n_timesteps: !!float 3e6
   policy: MlpPolicy
   normalize: "{'norm_obs': True, 'norm_reward': True}"
   n_steps: 512
@@ -33,7 +33,7 @@ uavbuoy/UAVBuoy-v0:
   n_epochs: 10
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.5)"
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-2.0)"
   env_kwargs:
     scenario: icra2021_c2
     action_mode: residual

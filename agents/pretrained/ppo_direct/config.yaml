@@ -1,5 +1,5 @@
 # resolved by uavbuoy train from configs/train/ppo_direct.yaml; runs as it is with
-# uavbuoy train /work/exp/train/ppo_direct_el/config.yaml
+# uavbuoy train agents/pretrained/ppo_direct/config.yaml
 algo: ppo
 seed: 0
 checkpoint_freq: 100000

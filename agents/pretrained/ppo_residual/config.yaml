@@ -1,5 +1,5 @@
 # resolved by uavbuoy train from configs/train/ppo_residual.yaml; runs as it is with
-# uavbuoy train runs/ppo_residual/config.yaml
+# uavbuoy train agents/pretrained/ppo_residual/config.yaml
 algo: ppo
 seed: 0
 checkpoint_freq: 100000
@@ -14,7 +14,7 @@ eval:
   deterministic: true
 uavbuoy/UAVBuoy-v0:
   n_envs: 8
-  n_timesteps: 2500000
+  n_timesteps: 3000000
   policy: MlpPolicy
   normalize: '{''norm_obs'': True, ''norm_reward'': True}'
   n_steps: 512
@@ -25,7 +25,7 @@ uavbuoy/UAVBuoy-v0:
   n_epochs: 10
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.5)
+  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-2.0)
   env_kwargs:
     scenario: icra2021_c2
     action_mode: residual
