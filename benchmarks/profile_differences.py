@@ -41,7 +41,7 @@ CONTROLLERS = ("fsvc", "pid")
 METRICS = {"eV": "mean_abs_eV_cm_s", "ez": "mean_abs_ez_cm"}
 
 #: switches that cannot be flipped alone, and what their row flips with them
-REQUIRES: dict[str, dict[str, object]] = {"cable": {"integrator": "rk4"}}
+REQUIRES: dict[str, dict[str, object]] = {"cable": {"integrator": "rk4", "cable_inertia": "rod"}}
 
 #: switch -> (spec section / paper equation, why the default value is the consistent one)
 SWITCH_NOTES: dict[str, tuple[str, str]] = {
@@ -50,8 +50,9 @@ SWITCH_NOTES: dict[str, tuple[str, str]] = {
         "The paper holds r = l and reports whatever tension that takes, negative included (the "
         "PID in C2). 'elastic' is a tension-only spring-damper of a steel wire rope of the "
         "stated mass (EA = 9.1e5 N, damping ratio 0.1), the UAV a free body while slack "
-        "(uavbuoy_gym.cable). Its row also flips the integrator to rk4, which it needs. Where "
-        "the cable stays taut it changes e_z by the static stretch T/k (0.04 mm).",
+        "(uavbuoy_gym.cable). Its row also flips the integrator to rk4 and the cable inertia to "
+        "'rod', which it needs (so its C1 cells are those two rows'). Where the cable stays taut "
+        "it adds the static stretch T/k (0.04 mm) to e_z; the PID in C2 goes slack.",
     ),
     "integrator": (
         "spec 1, 11.1 (solver ode4 configured, every state a forward-Euler DiscreteIntegrator)",

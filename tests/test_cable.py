@@ -79,6 +79,11 @@ def test_elastic_cable_needs_rk4():
         PlantParams(options=ModelOptions(integrator="euler", cable="elastic"))
 
 
+def test_elastic_cable_needs_the_rod_inertia():
+    with pytest.raises(ValueError, match="cable_inertia must be 'rod'"):
+        PlantParams(options=ModelOptions(cable_inertia="authors", cable="elastic"))
+
+
 def test_unknown_cable_model_is_refused():
     with pytest.raises(ValueError, match="cable"):
         ModelOptions(cable="chain")
@@ -444,3 +449,59 @@ def test_render_state_shows_the_slack_cable():
     s = slack[-1]
     x_u, z_u = s.uav_position
     assert math.hypot(x_u - s.x_b, z_u - s.z_b) == pytest.approx(s.distance)
+
+
+# --- a buoy thrown out of the water ---------------------------------------------------------
+
+def test_wave_kinematics_above_the_crest_are_capped():
+    """sea_point takes the decay exp(k (z - H)) at most at sum(A) + clearance above H: a wet
+    buoy sees exactly the model's kinematics, an airborne one no runaway."""
+    from uavbuoy_gym.sea import Sea, WaveComponent, pack_sea, sea_point
+
+    sea = Sea((WaveComponent(0.05, 1.1, 1, 0.3), WaveComponent(0.02, 0.8, 1, 1.0)))
+    waves = pack_sea(sea, 9.81, 0.0)
+    for z in (9.5, 10.0, 10.0625, 10.19):  # wet: at most h_b/2 above the highest crest
+        assert sea_point(waves, 0.0, 1.0, z, 2.0, 10.0, 0.125) == \
+            sea_point(waves, 0.0, 1.0, z, 2.0, 10.0)
+    cap = sea_point(waves, 0.0, 1.0, 10.0 + 0.07 + 0.125, 2.0, 10.0)
+    for z in (10.5, 13.0, 100.0):
+        assert sea_point(waves, 0.0, 1.0, z, 2.0, 10.0, 0.125) == pytest.approx(cap, abs=1e-15)
+    assert sea_point(waves, 0.0, 1.0, 13.0, 2.0, 10.0)[2] > 1e9 * cap[2]  # uncapped
+
+
+SEA_STATE_1 = """
+name: sea_state_1
+description: WMO sea state 1 at 2 m/s (cell c0005 of configs/sweeps/sea_states.yaml)
+profile: default
+duration: 30.0
+sea: {spectrum: jonswap, hs: 0.05, tp: 1.1179480365512307, gamma: 3.3, n_components: 32,
+      omega_range: [0.5, 3.0], discretisation: equal_energy, direction: 1}
+setpoint: {times: [0.0], speeds: [2.0], filter_time_constant: 3.0}
+initial: {x_b: 0.0, buoy_height_above_surface: 0.0625, alpha: 0.7853981633974483}
+"""
+
+
+def test_short_waves_and_slack_snaps_do_not_diverge(tmp_path):
+    """WMO sea state 1 (waves 0.4-2 m long, the buoy's own size) under the FSVC: snaps of the
+    slack cable throw the buoy out of the water. With the capped kinematics every episode runs
+    its 30 s (3 of these 5 seeds ended in numerical_failure before)."""
+    import gymnasium as gym
+
+    from agents.policies import FSVCPolicy
+
+    path = tmp_path / "sea_state_1.yaml"
+    path.write_text(SEA_STATE_1)
+    env = gym.make(ENV_ID, scenario=str(path), episode_duration=30.0, max_episode_steps=1500,
+                   termination=NO_TERMINATION)
+    pol = FSVCPolicy.for_env(env)
+    for seed in range(5):
+        obs, _ = env.reset(seed=seed)
+        pol.reset()
+        airborne, steps = 0, 0
+        term = trunc = False
+        while not (term or trunc):
+            obs, _, term, trunc, info = env.step(pol.predict(obs)[0])
+            airborne += info["immersion"] == 0.0
+            steps += 1
+        assert trunc and not term and steps == 1500, (seed, info["termination_reason"])
+        assert airborne > 0  # the buoy did leave the water

@@ -204,6 +204,11 @@ class PlantParams:
                 "options.cable: 'elastic' needs options.integrator 'rk4' (forward Euler "
                 "amplifies the cable's axial oscillation at any step)"
             )
+        if self.options.cable == "elastic" and self.options.cable_inertia != "rod":
+            raise ValueError(
+                "options.cable: 'elastic' carries the cable's mass as a uniform line, whose "
+                "rigid limit is the 'rod' inertia; options.cable_inertia must be 'rod'"
+            )
         displaced = self.water.density * self.buoy.volume
         if self.buoy.mass >= displaced:
             raise ValueError(

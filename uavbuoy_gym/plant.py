@@ -30,6 +30,7 @@ from uavbuoy_gym.layout import (
     P_DT,
     P_G,
     P_H,
+    P_HB,
     P_L,
     P_MC,
     P_MOTOR_A,
@@ -104,7 +105,7 @@ def _buoy_inputs(xb: float, zb: float, y1: float, y2: float, t: float, first: bo
                  p: np.ndarray, waves: np.ndarray, current: float) -> tuple:
     # what both cable models need at one point: the sea at the buoy, its pitch, the
     # saturated actuator outputs and the immersion
-    zeta, vwx, vwz, slope = sea_point(waves, current, xb, zb, t, p[P_H])
+    zeta, vwx, vwz, slope = sea_point(waves, current, xb, zb, t, p[P_H], 0.5 * p[P_HB])
     if first and p[P_PITCH_ZERO0] > 0.5:
         sb, cb = 0.0, 1.0
     else:

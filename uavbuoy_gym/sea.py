@@ -114,7 +114,8 @@ def sea_kinematics(
 
 @njit(cache=True, inline="always")
 def sea_point(
-    waves: np.ndarray, current: float, x: float, z: float, t: float, mean_level: float
+    waves: np.ndarray, current: float, x: float, z: float, t: float, mean_level: float,
+    clearance: float = np.inf,
 ) -> tuple[float, float, float, float]:
     """Surface and water velocity at a point.
 
@@ -123,6 +124,12 @@ def sea_point(
         current: lumped current U_l (m/s).
         x: horizontal position (m); z: height of the point, absolute (m); t: time (s).
         mean_level: H, absolute height of the mean water level (m).
+        clearance: the decay exp(k (z - H)) is taken at most at sum(A) + ``clearance`` above
+            H (m), i.e. never higher than a body of that half-height above the highest crest
+            can still be wet. A buoy in the water is never there, so the result is unchanged;
+            a buoy thrown out of the water (a fly-over, a snap of the slack-capable cable)
+            no longer meets orbital velocities that grow as exp(k z) with its height, which
+            short waves (k ~ 15 rad/m) turn into a runaway.
 
     Returns:
         ``(zeta, v_x, v_z, slope)``: absolute surface elevation at x (m,
@@ -134,6 +141,10 @@ def sea_point(
     vx = current
     vz = 0.0
     slope = 0.0
+    crest = clearance
+    for n in range(waves.shape[0]):
+        crest += abs(waves[n, WAVE_AMPLITUDE])
+    height = min(z - mean_level, crest)
     for n in range(waves.shape[0]):
         a = waves[n, WAVE_AMPLITUDE]
         om = waves[n, WAVE_OMEGA]
@@ -142,7 +153,7 @@ def sea_point(
         phi = waves[n, WAVE_PHASE] + om * (d * t) - k * x
         s = math.sin(phi)
         c = math.cos(phi)
-        decay = math.exp(k * (z - mean_level))
+        decay = math.exp(k * height)
         zeta += a * s
         vx += waves[n, WAVE_STOKES] + d * om * a * s * decay
         vz += d * om * a * c * decay
