@@ -44,6 +44,7 @@ from types import SimpleNamespace
 import gymnasium as gym
 import numpy as np
 from bench_simulation import machine_description, pure_python
+from bench_vector_env import env_steps_per_s
 from numba import njit
 
 import uavbuoy_gym
@@ -222,15 +223,8 @@ def vector_rate(n: int, seconds: float) -> tuple[float, int]:
     import numba
 
     venv = gym.make_vec(uavbuoy_gym.ENV_ID, num_envs=n)
-    venv.reset(seed=0)
-    act = np.tile(np.array([-0.45, 0.0], dtype=np.float32), (n, 1))
-    venv.step(act)
-    steps, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        venv.step(act)
-        steps += 1
     substeps = gym.make(uavbuoy_gym.ENV_ID).unwrapped.n_substeps
-    rate = n * steps / (time.perf_counter() - t0) * substeps
+    rate = env_steps_per_s(venv, seconds) * substeps
     venv.close()
     return rate, numba.get_num_threads()
 
