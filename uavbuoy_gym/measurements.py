@@ -56,7 +56,7 @@ MEASUREMENTS: tuple[tuple[str, str, str], ...] = (
     ("xdot_u", "m/s", "UAV horizontal velocity, backward difference over one physics step"),
     ("zdot_u", "m/s", "UAV vertical velocity, backward difference over one physics step"),
     ("current", "m/s", "lumped current U_l (tidal + wind), without Stokes drift"),
-    ("tension", "N", "cable tension"),
+    ("tension", "N", "cable tension at the UAV (its radial balance)"),
     ("immersion", "-", "immersed volume ratio V_im / V_b"),
     ("V_r", "m/s", "buoy surge velocity relative to the water"),
     ("zdot_r", "m/s", "buoy heave velocity relative to the water"),

@@ -73,7 +73,7 @@ _AFTER_PREVIEW = (
     ObservationEntry("V_r", "m/s", 5.0, "surge velocity relative to the water", True),
     ObservationEntry("zdot_r", "m/s", 1.0, "heave velocity relative to the water", True),
     ObservationEntry("immersion", "-", 1.0, "immersed volume ratio V_im / V_b", True),
-    ObservationEntry("tension", "N", 20.0, "cable tension"),
+    ObservationEntry("tension", "N", 20.0, "cable tension at the UAV"),
     ObservationEntry("current", "m/s", 1.0, "lumped current U_l (FSVC's V-bar_r)", True),
     ObservationEntry("xdot_u", "m/s", 5.0, "UAV horizontal velocity (PID feedback)"),
     ObservationEntry("zdot_u", "m/s", 1.0, "UAV vertical velocity (PID feedback)"),
