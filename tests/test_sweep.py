@@ -142,6 +142,16 @@ def test_shipped_sea_states_config():
         assert [p.label for p in full.policies] == ["fsvc", "pid", *SHIPPED]
 
 
+def test_shipped_cable_config():
+    """configs/sweeps/cable.yaml sweeps the cable model as an env option, both values in every
+    sea state."""
+    sweep = sw.load_sweep(ROOT / "configs" / "sweeps" / "cable.yaml")
+    assert len(sweep.cells) == 8 and [p.label for p in sweep.policies] == ["fsvc", "pid"]
+    assert sweep.axis_values["env.cable"] == ["rigid", "elastic"]
+    assert {c.env_kwargs["cable"] for c in sweep.cells} == {"rigid", "elastic"}
+    assert sweep.heatmap_x == "env.cable" and sweep.duration == 60.0
+
+
 # --- the outputs ----------------------------------------------------------------------------
 
 def test_outputs_and_columns(smoke_run):
