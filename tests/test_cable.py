@@ -505,3 +505,35 @@ def test_short_waves_and_slack_snaps_do_not_diverge(tmp_path):
             steps += 1
         assert trunc and not term and steps == 1500, (seed, info["termination_reason"])
         assert airborne > 0  # the buoy did leave the water
+
+
+@pytest.mark.parametrize("mode, n_obs", [("thrust_pitch", 32), ("residual", 34)])
+def test_observe_cable_appends_the_cable_state(mode, n_obs):
+    """``observe_cable=True`` adds the rope's force and r - l as the last two entries (after
+    the residual mode's), scaled by 20 N and 1 m; the env still passes Gymnasium's checker."""
+    import gymnasium as gym
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(ENV_ID, observe_cable=True, action_mode=mode, scenario="icra2021_c2",
+                   random_phases=False, termination=NO_TERMINATION)
+    u = env.unwrapped
+    assert env.observation_space.shape == (n_obs,)
+    assert list(u.observation_index)[-2:] == ["cable_force", "cable_stretch"]
+    obs, info = env.reset(seed=0)
+    assert obs[-2] == pytest.approx(info["cable_force"] / 20.0, rel=1e-12)
+    assert obs[-1] == pytest.approx(info["cable_stretch"], rel=1e-12, abs=1e-15)
+    slack = []
+    for _ in range(150):  # a hard pull-down: thrust cut, the cable goes slack
+        obs, _, _, _, info = env.step(np.array([-1.0, 0.0], dtype=np.float32))
+        # snaps exceed the 50 x 20 N clip of the observation
+        assert obs[-2] == pytest.approx(min(info["cable_force"] / 20.0, 50.0), rel=1e-12,
+                                        abs=1e-15)
+        assert obs[-1] == pytest.approx(info["cable_stretch"], rel=1e-12, abs=1e-15)
+        if info["cable_slack"] == 1.0:
+            slack.append(obs[-2:].copy())
+    assert all(f == 0.0 and d < 1e-3 for f, d in slack)
+    assert slack or mode == "residual"  # the FSVC under a -15 N correction keeps it taut
+    check_env(gym.make(ENV_ID, observe_cable=True, action_mode=mode).unwrapped,
+              skip_render_check=True)
+    plain = gym.make(ENV_ID, action_mode=mode)
+    assert plain.observation_space.shape == (n_obs - 2,)

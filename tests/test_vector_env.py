@@ -26,8 +26,11 @@ def _assert_same_step(r1, r2, k):
             assert a1.dtype == a2.dtype and np.array_equal(a1, a2), (k, key)
 
 
-@pytest.mark.parametrize(("kwargs", "min_ends"), [({"setpoint": "random"}, 10),
-                                                  ({"action_mode": "residual"}, 2)])
+@pytest.mark.parametrize(("kwargs", "min_ends"), [
+    ({"setpoint": "random"}, 10), ({"action_mode": "residual"}, 2),
+    ({"setpoint": "random", "observe_cable": True, "cable": "elastic"}, 10),
+    ({"cable": "rigid"}, 10),
+])
 def test_batched_equals_sync_vector_env_across_autoresets(kwargs, min_ends):
     """Observations, rewards, terminations, truncations and every info array are identical to
     SyncVectorEnv over the single env with the same seeds, across many autoresets."""

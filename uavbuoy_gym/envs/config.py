@@ -115,6 +115,9 @@ class EnvConfig:
     random_phases: bool = True  # draw wave phases uniformly at reset
     preview_horizons: tuple[Positive, ...] = (0.5, 1.0, 2.0)  # V-bar preview offsets (s)
     observation_clip: Positive = 50.0  # bound of every normalised observation entry (-)
+    # append the cable's own force and r - l to the observation (for agents that must see
+    # a slack cable; off by default, so that the layout of 30/32 entries stays)
+    observe_cable: bool = False
     reward: RewardWeights = RewardWeights()
     termination: TerminationConfig = TerminationConfig()
     success_max_velocity_error: Positive = 0.25  # is_success needs mean |e_V| below this (m/s)

@@ -115,9 +115,9 @@ def workspace_width(n_segments: int) -> int:
     E_NSUB, E_MODE, E_TAU, E_NSEG, E_NPREV, E_CLIP, E_T_FLOOR, E_TERM_SLACK, E_HANG_IMM,
     E_TERM_HANG, E_IMM_FLOOR, E_TERM_FLY, E_CLEAR_FLOOR, E_TERM_UAV, E_RW_V, E_RS_V, E_RW_Z,
     E_RS_Z, E_RW_E, E_RW_DA, E_RW_M, E_R_TBAND, E_R_IBAND, E_R_PENALTY, E_DURATION,
-    E_U1_LO, E_U1_HI, E_PITCH_RANGE, E_TORQUE_RANGE, E_RES_THRUST, E_RES_PITCH,
-) = range(31)
-E_P0 = 31  # plant parameter vector
+    E_U1_LO, E_U1_HI, E_PITCH_RANGE, E_TORQUE_RANGE, E_RES_THRUST, E_RES_PITCH, E_OBS_CABLE,
+) = range(32)
+E_P0 = 32  # plant parameter vector
 MODE_THRUST_PITCH, MODE_THRUST_TORQUE, MODE_RESIDUAL = range(3)
 E_G0 = E_P0 + N_PLANT_PARAMS  # pitch-loop gains
 E_PV0 = E_G0 + N_PITCH_GAINS  # preview horizons, then the observation scales
@@ -202,6 +202,12 @@ def _observe(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, obs: np.ndarra
     obs[i + 21] = m[M_U2]
     obs[i + 22] = row[W_ACC + A_PREV0]
     obs[i + 23] = row[W_ACC + A_PREV1]
+    if cfg[E_OBS_CABLE] > 0.5:
+        # the last two entries (after the residual mode's): the rope's own force and r - l
+        y = row[W_Y:W_Y + N_OUTPUTS]
+        n = scales.shape[0]
+        obs[n - 2] = y[Y_AXIAL]
+        obs[n - 1] = y[Y_DIST] - p[P_L]
     clip = cfg[E_CLIP]
     for j in range(scales.shape[0]):
         v = obs[j] / scales[j]

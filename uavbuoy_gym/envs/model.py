@@ -43,7 +43,8 @@ class EnvModel:
         self.episode_duration = cfg.episode_duration or self.scenario.duration
         self.max_steps = round(self.episode_duration / self.control_dt)
         self.residual = cfg.action_mode == "residual"
-        self.entries = observation_entries(cfg.preview_horizons, self.residual)
+        self.entries = observation_entries(cfg.preview_horizons, self.residual,
+                                           cfg.observe_cable)
         self.observation_index = {e.name: i for i, e in enumerate(self.entries)}
         self.observation_scales = np.array([e.scale for e in self.entries])
         self.n_obs = len(self.entries)
@@ -98,6 +99,7 @@ class EnvModel:
         head[core.E_TAU] = self.scenario.setpoint.filter_time_constant
         head[core.E_NPREV] = len(cfg.preview_horizons)
         head[core.E_CLIP] = cfg.observation_clip
+        head[core.E_OBS_CABLE] = cfg.observe_cable
         head[core.E_T_FLOOR] = t.tension_floor
         head[core.E_TERM_SLACK] = t.terminate_on_slack
         head[core.E_HANG_IMM] = t.hanging_immersion_floor

@@ -89,6 +89,10 @@ _RESIDUAL = (
     ObservationEntry("ref_action_0", "-", 1.0, "reference policy's thrust action"),
     ObservationEntry("ref_action_1", "-", 1.0, "reference policy's pitch action"),
 )
+_CABLE = (
+    ObservationEntry("cable_force", "N", 20.0, "the cable's own force, zero when slack", True),
+    ObservationEntry("cable_stretch", "m", 1.0, "r - l, negative when slack by that much", True),
+)
 
 #: measurement index behind each direct entry (the others are computed from several)
 _DIRECT = {
@@ -101,14 +105,16 @@ _DIRECT = {
 
 
 def observation_entries(
-    preview_horizons: tuple[float, ...], residual: bool
+    preview_horizons: tuple[float, ...], residual: bool, cable: bool = False
 ) -> tuple[ObservationEntry, ...]:
-    """The observation layout for a preview list (s) and action mode."""
+    """The observation layout for a preview list (s), action mode and, with ``cable``, the
+    cable's own state at the end (``EnvConfig.observe_cable``)."""
     preview = tuple(
         ObservationEntry(f"V_bar_preview_{h:g}s", "m/s", 1.0, f"V-bar(t + {h:g} s) - V-bar(t)")
         for h in preview_horizons
     )
-    return _BEFORE_PREVIEW + preview + _AFTER_PREVIEW + (_RESIDUAL if residual else ())
+    return (_BEFORE_PREVIEW + preview + _AFTER_PREVIEW + (_RESIDUAL if residual else ())
+            + (_CABLE if cable else ()))
 
 
 def measurement_from_observation(

@@ -80,7 +80,8 @@ class UAVBuoyEnv(gym.Env):
     V-bar and its rate, V-bar preview, alpha and rate, UAV pitch and rate, altitude error and
     reference, buoy heave state and accelerations, water-relative velocity, immersion ratio,
     tension, current, UAV velocity, buoy pitch, wave elevation, UAV clearance, applied thrust
-    and torque, previous action (and the reference policy's action in residual mode).
+    and torque, previous action (and the reference policy's action in residual mode), and with
+    `observe_cable=True` the cable's own force and r - l (32 / 34 entries).
 
     ## Rewards
 
