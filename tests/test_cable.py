@@ -331,7 +331,7 @@ def test_slack_uav_with_cable_mass_carries_half_the_cable_weight():
     out = elastic_accelerations(0.0, 10.0, 3.0, 13.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                                 0.0, 1.0, (p.buoy.mass + p.cable.mass / 2) / p.water.density,
                                 0.2, 0.0, 0.0, packed)
-    xbdd, zbdd, xudd, zudd, _, tension, r, _ = out
+    xbdd, zbdd, xudd, zudd, _, tension, r, _, _ = out
     assert r < p.cable.length and tension == 0.0
     assert xbdd == pytest.approx(0.0, abs=1e-12) and xudd == pytest.approx(0.0, abs=1e-12)
     mb, mu, c = p.cable_node_masses

@@ -80,12 +80,16 @@ def elastic_accelerations(
     theta_u: float, u1: float, u2: float,
     sb: float, cb: float, v_im: float, wetted_area: float, vwx: float, vwz: float,
     p: np.ndarray, wind_x: float = 0.0,
-) -> tuple[float, float, float, float, float, float, float, float]:
+) -> tuple[float, float, float, float, float, float, float, float, float]:
     """Accelerations of the buoy and the UAV joined by the elastic cable.
 
     Arguments as in :func:`uavbuoy_gym.dynamics.accelerations`, with the UAV's absolute
     position (m) and velocity (m/s) in place of alpha and its rate. Returns
-    ``(x_b'', z_b'', x_u'', z_u'', theta_u'', T, r, r')`` (m/s^2, rad/s^2, N, m, m/s).
+    ``(x_b'', z_b'', x_u'', z_u'', theta_u'', T, r, r', T_u)`` (m/s^2, rad/s^2, N, m, m/s, N):
+    T is the rope's spring-damper force, T_u the tension at the UAV by the rigid model's
+    definition (its radial balance, spec 2.9), u1 sin(alpha + theta) + F_d . e_r
+    - m_u (a_u . e_r + g sin alpha), which exceeds T by the share of the cable's weight and
+    inertia the UAV carries.
 
     Forces: on the buoy, T e_r, the hydrodynamic damping -D eta, buoyancy rho g V_im and the
     weight of the buoy and half the cable; on the UAV, the thrust u1 [sin theta, cos theta],
@@ -108,13 +112,14 @@ def elastic_accelerations(
     fbx = tension * ex - (d11 * eta_x + d12 * eta_z)
     fbz = (tension * ez - (d12 * eta_x + d22 * eta_z) + p[P_RHO] * g * v_im
            - p[P_MB] * g - half_cable_weight)
-    fux = u1 * st - tension * ex
-    fuz = u1 * ct - tension * ez - p[P_MU] * g - half_cable_weight
+    fdx = fdz = 0.0
     if p[P_WIND_ON] > 0.5:
         rx = wind_x - xud
         rz = -zud
-        fux += p[P_AERO_KX] * rx * abs(rx)
-        fuz += p[P_AERO_KZ] * rz * abs(rz)
+        fdx = p[P_AERO_KX] * rx * abs(rx)
+        fdz = p[P_AERO_KZ] * rz * abs(rz)
+    fux = u1 * st - tension * ex + fdx
+    fuz = u1 * ct - tension * ez - p[P_MU] * g - half_cable_weight + fdz
     # buoy block B = M_b + m_c/3 I (M_b includes m_b); UAV block U I; coupling c I
     extra = p[P_NODE_B] - p[P_MB]
     mu = p[P_NODE_U]
@@ -130,4 +135,7 @@ def elastic_accelerations(
     zbdd = (a11 * r2 - a12 * r1) / det
     xudd = (fux - c * xbdd) / mu
     zudd = (fuz - c * zbdd) / mu
-    return xbdd, zbdd, xudd, zudd, u2 / p[P_JU], tension, r, rd
+    # sin(alpha + theta) = e_z cos(theta) + e_x sin(theta)
+    tension_uav = (u1 * (ez * ct + ex * st) + (fdx * ex + fdz * ez)
+                   - p[P_MU] * (xudd * ex + zudd * ez + g * ez))
+    return xbdd, zbdd, xudd, zudd, u2 / p[P_JU], tension, r, rd, tension_uav

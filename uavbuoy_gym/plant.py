@@ -22,8 +22,6 @@ from uavbuoy_gym.hydro import buoy_pitch_sincos, immersion
 from uavbuoy_gym.layout import (
     N_OUTPUTS,
     N_STATE,
-    P_AERO_KX,
-    P_AERO_KZ,
     P_CABLE_ELASTIC,
     P_CABLE_K,
     P_CABLE_NSUB,
@@ -203,15 +201,16 @@ def elastic_derivatives(
 ) -> tuple[float, ...]:
     """:func:`derivatives` for the elastic cable (:mod:`uavbuoy_gym.cable`): the UAV's own
     position and velocity replace alpha and its rate. Returns ``(x_b'', z_b'', x_u'', z_u'',
-    theta_u'', u1, u2, V_im, A_wt, zeta, v_wx, v_wz, slope, sin theta_b, T, r, r')``."""
+    theta_u'', u1, u2, V_im, A_wt, zeta, v_wx, v_wz, slope, sin theta_b, T, r, r', T_u)``
+    with T the rope's force and T_u the tension at the UAV."""
     zeta, vwx, vwz, slope, sb, cb, u1, u2, v_im, awt = _buoy_inputs(
         xb, zb, y1, y2, t, first, p, waves, current)
-    xbdd, zbdd, xudd, zudd, thdd, tension, r, rd = elastic_accelerations(
+    xbdd, zbdd, xudd, zudd, thdd, tension, r, rd, tension_uav = elastic_accelerations(
         xb, zb, xu, zu, xbd, zbd, xud, zud, th, u1, u2, sb, cb, v_im, awt, vwx, vwz, p,
         wind_speed(t, p),
     )
     return (xbdd, zbdd, xudd, zudd, thdd, u1, u2, v_im, awt, zeta, vwx, vwz, slope, sb,
-            tension, r, rd)
+            tension, r, rd, tension_uav)
 
 
 @njit(cache=True)
@@ -240,18 +239,9 @@ def _elastic_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: f
     y[Y_VWZ] = d[11]
     y[Y_THW] = math.atan(d[12])
     y[Y_THB] = math.asin(d[13])
-    # the tension at the UAV by the rigid model's definition (its radial balance, spec 2.9), so
-    # that the two cables report the same quantity: it exceeds the axial force by the share of
-    # the cable's weight and inertia the UAV carries
-    ex, ez = dx / r, dz / r
-    st, ct = math.sin(s[S_TH]), math.cos(s[S_TH])
-    drag_radial = 0.0
-    if p[P_WIND_ON] > 0.5:
-        rx = wind_speed(t, p) - s[S_XUD]
-        rz = -s[S_ZUD]
-        drag_radial = p[P_AERO_KX] * rx * abs(rx) * ex + p[P_AERO_KZ] * rz * abs(rz) * ez
-    y[Y_TENSION] = (d[5] * (ez * ct + ex * st) + drag_radial
-                    - p[P_MU] * (xudd * ex + zudd * ez + p[P_G] * ez))
+    # the tension the rigid model reports (the UAV's radial balance), so that both cables
+    # report the same quantity; the rope's own force beside it
+    y[Y_TENSION] = d[17]
     y[Y_AXIAL] = d[14]
     y[Y_XUD] = xu / dt - s[S_M1X]
     y[Y_ZUD] = zu / dt - s[S_M1Z]
@@ -480,13 +470,7 @@ def initial_state(
     zu = q[1] + l * math.sin(al)
     vxu = q_dot[0] - l * math.sin(al) * ald
     vzu = q_dot[1] + l * math.cos(al) * ald
-    if p.options.cable == "elastic":
-        s[S_XU], s[S_ZU], s[S_XUD], s[S_ZUD] = xu, zu, vxu, vzu
-    # memories chosen so that the first backward difference equals the true UAV velocity
-    s[S_M1X] = xu / dt - vxu
-    s[S_M1Z] = zu / dt - vzu
-    s[S_M2X] = vxu / dt
-    s[S_M2Z] = vzu / dt
+    _place_uav(s, xu, zu, vxu, vzu, dt, p.options.cable == "elastic")
     return s
 
 
@@ -526,7 +510,16 @@ def settle_cable(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float
     zu = zb + r0 * sa
     vxu = xbd - r0 * sa * ald
     vzu = zbd + r0 * ca * ald
-    s[S_XU], s[S_ZU], s[S_XUD], s[S_ZUD] = xu, zu, vxu, vzu
+    _place_uav(s, xu, zu, vxu, vzu, dt, True)
+
+
+@njit(cache=True)
+def _place_uav(s: np.ndarray, xu: float, zu: float, vxu: float, vzu: float, dt: float,
+               elastic: bool) -> None:
+    # the UAV's own states (elastic cable) and the backward-difference memories, chosen so
+    # that the first difference gives the true UAV velocity
+    if elastic:
+        s[S_XU], s[S_ZU], s[S_XUD], s[S_ZUD] = xu, zu, vxu, vzu
     s[S_M1X] = xu / dt - vxu
     s[S_M1Z] = zu / dt - vzu
     s[S_M2X] = vxu / dt
