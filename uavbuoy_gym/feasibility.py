@@ -26,10 +26,9 @@ import math
 
 import numpy as np
 
-from uavbuoy_gym.hydro import immersion, skin_friction_coefficient
-from uavbuoy_gym.layout import pack_plant
+from uavbuoy_gym.hydro import steady_surge_damping
 from uavbuoy_gym.params import PlantParams
-from uavbuoy_gym.scenario import Scenario, max_tow_speed
+from uavbuoy_gym.scenario import Scenario, increasing_root, max_tow_speed
 from uavbuoy_gym.sea import WAVE_AMPLITUDE, WAVE_OMEGA, WAVE_STOKES
 from uavbuoy_gym.spectra import IrregularSea, spectral_moment
 
@@ -45,35 +44,15 @@ def steady_tension(v_r: float, plant: PlantParams, alpha: float = math.pi / 4) -
     T = D V_r / cos(alpha) + (G_a / l - m_u) g sin(alpha), the drag along the cable plus the
     share of the cable's weight the UAV end carries (0 in the authors' lumping).
     """
-    p = pack_plant(plant)
-    b = plant.buoy
-    h = plant.water.mean_level
-    draft = b.mass / (plant.water.density * b.waterplane_area)
-    _, wetted = immersion(h, h + b.height / 2.0 - draft, p)
-    if plant.options.friction_law == "ittc":
-        cs = skin_friction_coefficient(v_r, p)
-    else:
-        cs = b.skin_friction_coefficients[0]
-    drag = b.radiation_damping_surge + 0.5 * plant.water.density * wetted * cs * abs(v_r)
+    drag = steady_surge_damping(v_r, plant)
     weight = (plant.alpha_gravity_moment / plant.cable.length - plant.uav.mass) \
         * plant.water.gravity * math.sin(alpha)
     return drag * v_r / math.cos(alpha) + weight
 
 
 def _speed_for_tension(tension: float, plant: PlantParams, alpha: float) -> float:
-    """The relative speed whose steady tension is ``tension`` (bisection, tension rises with
-    speed)."""
-    if steady_tension(0.0, plant, alpha) >= tension:
-        return 0.0
-    lo, hi = 0.0, 1.0
-    while steady_tension(hi, plant, alpha) < tension:
-        hi *= 2.0
-        if hi > 1e3:
-            return math.inf
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if steady_tension(mid, plant, alpha) < tension else (lo, mid)
-    return lo
+    """The relative speed whose steady tension is ``tension`` (tension rises with speed)."""
+    return increasing_root(lambda v: steady_tension(v, plant, alpha), tension)
 
 
 def orbital_velocity_amplitude(scenario: Scenario) -> float:

@@ -5,6 +5,7 @@ Pure compiled functions over the packed parameter vector ``p`` (see :mod:`uavbuo
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -30,7 +31,9 @@ from uavbuoy_gym.layout import (
     P_PITCH_TAN,
     P_RE_MIN,
     P_RHO,
+    pack_plant,
 )
+from uavbuoy_gym.params import PlantParams
 
 
 @njit(cache=True)
@@ -133,3 +136,33 @@ def damping_earth(
         d_x * s * s + d_z * c * c,
         s * c * (d_z - d_x),
     )
+
+
+@functools.lru_cache(maxsize=64)
+def _plant_vector(plant: PlantParams) -> np.ndarray:
+    # the bisections of uavbuoy_gym.feasibility evaluate the steady drag ~100 times per plant
+    v = pack_plant(plant)
+    v.flags.writeable = False
+    return v
+
+
+@functools.lru_cache(maxsize=64)
+def design_wetted_area(plant: PlantParams) -> float:
+    """Wetted area A_wt of the buoy floating at its hydrostatic draft m_b / (rho l_b h_b) in
+    calm water (m^2; 0.30 m^2 for Table I, spec 3.3)."""
+    b = plant.buoy
+    h = plant.water.mean_level
+    draft = b.mass / (plant.water.density * b.waterplane_area)
+    return immersion(h, h + b.height / 2.0 - draft, _plant_vector(plant))[1]
+
+
+def steady_surge_damping(v_r: float, plant: PlantParams) -> float:
+    """Surge damping D(V_r) = b_11 + 0.5 rho A_wt C_S(V_r) |V_r| at the hydrostatic draft, for
+    a buoy towed at ``v_r`` through calm water (N s/m), with the plant's friction law."""
+    b = plant.buoy
+    if plant.options.friction_law == "ittc":
+        cs = skin_friction_coefficient(v_r, _plant_vector(plant))
+    else:
+        cs = b.skin_friction_coefficients[0]
+    return (b.radiation_damping_surge
+            + 0.5 * plant.water.density * design_wetted_area(plant) * cs * abs(v_r))

@@ -22,7 +22,7 @@ import yaml
 from pydantic import Discriminator, Field, Tag, TypeAdapter, ValidationError, model_validator
 from pydantic.dataclasses import dataclass
 
-from uavbuoy_gym.hydro import immersion, skin_friction_coefficient
+from uavbuoy_gym.hydro import steady_surge_damping
 from uavbuoy_gym.layout import pack_plant
 from uavbuoy_gym.params import STRICT, Finite, NonNegative, PlantParams, Positive, profile
 from uavbuoy_gym.sea import WAVE_STOKES, Sea, pack_sea, sea_kinematics
@@ -217,26 +217,26 @@ def max_tow_speed(plant: PlantParams) -> float:
     """Highest speed whose steady water drag the thrust limit can overcome (m/s).
 
     Drag at design immersion (the hydrostatic draft m_b / (rho l_b h_b)) with the plant's
-    skin friction: F(V) = b_11 V + 0.5 rho A_wt C_S(V) V^2 = thrust_max, solved by bisection.
+    skin friction: F(V) = D(V) V = thrust_max (:func:`uavbuoy_gym.hydro.steady_surge_damping`).
     """
-    p = pack_plant(plant)
-    b = plant.buoy
-    h = plant.water.mean_level
-    draft = b.mass / (plant.water.density * b.waterplane_area)
-    _, wetted = immersion(h, h + b.height / 2.0 - draft, p)
+    return increasing_root(lambda v: steady_surge_damping(v, plant) * v,
+                           plant.actuators.thrust_max)
 
-    def drag(v: float) -> float:
-        cs = skin_friction_coefficient(v, p) if plant.options.friction_law == "ittc" else (
-            b.skin_friction_coefficients[0]
-        )
-        return b.radiation_damping_surge * v + 0.5 * plant.water.density * wetted * cs * v * v
 
+def increasing_root(f: typing.Callable[[float], float], target: float,
+                    limit: float = 1e3) -> float:
+    """The x >= 0 where the increasing ``f`` reaches ``target``, by bisection (60 halvings):
+    0 if f(0) is already there, inf beyond ``limit``."""
+    if f(0.0) >= target:
+        return 0.0
     lo, hi = 0.0, 1.0
-    while drag(hi) < plant.actuators.thrust_max:
+    while f(hi) < target:
         hi *= 2.0
+        if hi > limit:
+            return math.inf
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if drag(mid) < plant.actuators.thrust_max else (lo, mid)
+        lo, hi = (mid, hi) if f(mid) < target else (lo, mid)
     return lo
 
 

@@ -28,7 +28,7 @@ from pydantic.dataclasses import dataclass
 
 from uavbuoy_gym.dynamics import tension_buoy_side
 from uavbuoy_gym.filters import dtf2_step, lowpass_cascade
-from uavbuoy_gym.hydro import immersion, skin_friction_coefficient
+from uavbuoy_gym.hydro import design_wetted_area, skin_friction_coefficient
 from uavbuoy_gym.layout import P_B11, P_HB, P_LB, P_RHO, pack_plant
 from uavbuoy_gym.measurements import (
     M_AL,
@@ -147,11 +147,7 @@ class FSVCGains:
         g[F_Z_INIT_AUTHORS] = self.altitude_filter_init == "authors"
         g[F_GATE_STEPS] = round(self.alpha_accel_delay / dt)
         p = pack_plant(plant)
-        b = plant.buoy
-        h = plant.water.mean_level
-        # nominal wetted area at the hydrostatic draft (0.30 m^2 for Table I, spec 3.3)
-        draft = b.mass / (plant.water.density * b.waterplane_area)
-        g[F_AWT0] = immersion(h, h + b.height / 2.0 - draft, p)[1]
+        g[F_AWT0] = design_wetted_area(plant)  # nominal, at the hydrostatic draft (spec 3.3)
         g[F_RATE_ANALYTIC] = self.reference_rate == "analytic"
         return np.concatenate([g, p])
 
