@@ -284,10 +284,9 @@ def _csv_text(rows: list[dict[str, Any]], columns: Sequence[str]) -> str:
 def plot_results(rows: list[dict[str, Any]], series: dict[tuple[str, str], Any],
                  out: Path) -> list[Path]:
     """Time-series overlays (first seed) and per-metric bar charts with error bars."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from agents.figures import save_figure  # selects the Agg backend
 
     paths = []
     for sc in sorted({k[1] for k in series}):
@@ -310,11 +309,8 @@ def plot_results(rows: list[dict[str, Any]], series: dict[tuple[str, str], Any],
         axes[0].legend(fontsize=8)
         axes[0].set_title(f"{sc}, first seed")
         axes[-1].set_xlabel("t (s)")
-        fig.tight_layout()
-        p = out / f"timeseries_{re.sub(r'[^A-Za-z0-9]+', '_', sc).strip('_')}.png"
-        fig.savefig(p, dpi=100)
-        plt.close(fig)
-        paths.append(p)
+        slug = re.sub(r'[^A-Za-z0-9]+', '_', sc).strip('_')
+        paths.append(save_figure(fig, out / f"timeseries_{slug}.png"))
     policies = list(dict.fromkeys(r["policy"] for r in rows))
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
     for metric, label in (("mean_abs_eV_cm_s", "mean |e_V| (cm/s)"),
@@ -333,11 +329,7 @@ def plot_results(rows: list[dict[str, Any]], series: dict[tuple[str, str], Any],
         ax.set_ylabel(label)
         ax.legend(fontsize=8)
         ax.grid(axis="y", alpha=0.3)
-        fig.tight_layout()
-        p = out / f"bars_{metric}.png"
-        fig.savefig(p, dpi=100)
-        plt.close(fig)
-        paths.append(p)
+        paths.append(save_figure(fig, out / f"bars_{metric}.png"))
     return paths
 
 

@@ -46,6 +46,15 @@ _REF_TRANSFORM = {
 }
 
 
+def save_figure(fig: plt.Figure, path: Path, dpi: int = 100) -> Path:
+    """Lay ``fig`` out, write it to ``path`` (PNG, creating the folder) and close it."""
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def paper_figures(
     rows: Sequence[ReproductionRow], out_dir: Path, profile: str = "icra2021"
 ) -> list[Path]:
@@ -85,9 +94,5 @@ def paper_figures(
                 if row == 1:
                     ax.set_xlabel("t (s)")
         axes[0, 0].legend(fontsize=7, loc="best")
-        fig.tight_layout()
-        path = out_dir / f"{name}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
+        paths.append(save_figure(fig, out_dir / f"{name}.png", dpi=110))
     return paths

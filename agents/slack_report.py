@@ -110,10 +110,9 @@ def format_slack_report(study: SlackStudy, case: str = "C2") -> str:
 
 def slack_figure(study: SlackStudy, path: Path, case: str = "C2") -> Path:
     """Tension, distance and buoy speed over :data:`WINDOW`, both cables (PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from agents.figures import save_figure  # selects the Agg backend
 
     r, e = study.rigid, study.elastic
     win = (e["t"] >= WINDOW[0]) & (e["t"] <= WINDOW[1])
@@ -137,9 +136,5 @@ def slack_figure(study: SlackStudy, path: Path, case: str = "C2") -> Path:
     axes[2].set_xlabel("t (s)")
     axes[2].legend(loc="lower right", fontsize=8)
     fig.suptitle(f"{study.controller.upper()} in {case}: rigid vs slack-capable cable")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
 

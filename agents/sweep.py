@@ -1309,10 +1309,9 @@ def _markdown(sweep: Sweep, summary: list[dict[str, Any]], rows: list[dict[str, 
 
 
 def _heatmaps(sweep: Sweep, rows: list[dict[str, Any]], out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from agents.figures import save_figure  # selects the Agg backend
 
     paths = []
     others = [a for a in sweep.axes if a not in (sweep.heatmap_x, sweep.heatmap_y)
@@ -1345,11 +1344,7 @@ def _heatmaps(sweep: Sweep, rows: list[dict[str, Any]], out: Path) -> list[Path]
                 title += f" (mean over {', '.join(others)})"
             ax.set_title(title, fontsize=9)
             fig.colorbar(im, ax=ax)
-            fig.tight_layout()
-            p = out / f"heatmap_{metric}_{pol.slug}.png"
-            fig.savefig(p, dpi=90)
-            plt.close(fig)
-            paths.append(p)
+            paths.append(save_figure(fig, out / f"heatmap_{metric}_{pol.slug}.png", dpi=90))
     return paths
 
 
