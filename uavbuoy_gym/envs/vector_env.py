@@ -175,8 +175,10 @@ class UAVBuoyVectorEnv(VectorEnv):
     def _infos(self, rows: np.ndarray, terminated: np.ndarray, truncated: np.ndarray
                ) -> dict[str, Any]:
         infos: dict[str, Any] = {}
+        # one copy of the block, a column view per key (the step overwrites self._out)
+        block = self._out[:, core.O_COST:core.O_COST + len(core.INFO_KEYS)].T.copy()
         for j, key in enumerate(core.INFO_KEYS):
-            infos[key] = self._out[:, core.O_COST + j].copy()
+            infos[key] = block[j]
             infos[f"_{key}"] = rows.copy()
         reasons = np.full(self.num_envs, None, dtype=object)
         for i in np.flatnonzero(terminated):
