@@ -198,10 +198,10 @@ class UAVBuoyEnv(gym.Env):
         if core.step_rows(self._ws, self._cfg_vec, self._waves, self._act, self._obs,
                           self._out, self._mask) >= 0:
             raise ValueError(f"action contains NaN or inf: {np.asarray(action).tolist()}")
-        out = self._out[0]
-        terminated = bool(out[core.O_TERMINATED])
-        truncated = bool(out[core.O_TRUNCATED])
-        if int(out[core.O_REASON]) == core.R_NUMERIC:
+        values = self._out[0].tolist()  # Python floats: cheaper to read than array items
+        terminated = values[core.O_TERMINATED] > 0.5
+        truncated = values[core.O_TRUNCATED] > 0.5
+        if values[core.O_REASON] == core.R_NUMERIC:
             self._obs[0] = self._last_obs
             self._last_obs = self._last_obs.copy()
         elif self._reference is not None and not (terminated or truncated):
@@ -210,13 +210,15 @@ class UAVBuoyEnv(gym.Env):
             self._last_obs = self._obs[0].copy()
         if terminated or truncated:
             self._needs_reset = True
-        info = self._info(terminated, truncated)
+        info = self._info(terminated, truncated, values)
         if self.render_mode == "human":
             self.render()
-        return self._last_obs, float(out[core.O_REWARD]), terminated, truncated, info
+        return self._last_obs, values[core.O_REWARD], terminated, truncated, info
 
-    def _info(self, terminated: bool, truncated: bool) -> dict[str, Any]:
-        values = self._out[0].tolist()
+    def _info(self, terminated: bool, truncated: bool,
+              values: list[float] | None = None) -> dict[str, Any]:
+        if values is None:
+            values = self._out[0].tolist()
         info = dict(zip(core.INFO_KEYS, values[core.O_COST:], strict=True))
         info["termination_reason"] = core.REASONS[int(values[core.O_REASON])] if terminated \
             else None

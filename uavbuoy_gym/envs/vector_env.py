@@ -28,6 +28,10 @@ __all__ = ["UAVBuoyVectorEnv"]
 PARALLEL_THRESHOLD = 256
 
 
+#: the "_key" entries of the infos (Gymnasium's dict-of-arrays convention)
+_MASK_KEYS = tuple(f"_{key}" for key in core.INFO_KEYS)
+
+
 class UAVBuoyVectorEnv(VectorEnv):
     """``num_envs`` UAV-buoy envs in one batched kernel (see the module docstring).
 
@@ -174,17 +178,18 @@ class UAVBuoyVectorEnv(VectorEnv):
     # --- infos -------------------------------------------------------------------------------
     def _infos(self, rows: np.ndarray, terminated: np.ndarray, truncated: np.ndarray
                ) -> dict[str, Any]:
-        infos: dict[str, Any] = {}
-        # one copy of the block, a column view per key (the step overwrites self._out)
+        # one copy of the block, a row view per key (the step overwrites self._out); every
+        # key's "_key" mask is the same read-only array
         block = self._out[:, core.O_COST:core.O_COST + len(core.INFO_KEYS)].T.copy()
-        for j, key in enumerate(core.INFO_KEYS):
-            infos[key] = block[j]
-            infos[f"_{key}"] = rows.copy()
+        mask = rows.copy()
+        mask.flags.writeable = False
+        infos: dict[str, Any] = dict(zip(core.INFO_KEYS, block, strict=True))
+        infos.update(dict.fromkeys(_MASK_KEYS, mask))
         reasons = np.full(self.num_envs, None, dtype=object)
         for i in np.flatnonzero(terminated):
             reasons[i] = core.REASONS[int(self._out[i, core.O_REASON])]
         infos["termination_reason"] = reasons
-        infos["_termination_reason"] = rows.copy()
+        infos["_termination_reason"] = mask
         done = terminated | truncated
         if done.any():
             n_viol = sum(self._out[:, c] for c in (core.O_N_SLACK, core.O_N_HANG, core.O_N_FLY,
