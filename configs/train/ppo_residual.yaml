@@ -1,6 +1,9 @@
-# PPO on the residual action: a correction (+-15 N thrust, +-0.35 rad pitch) added to the
-# FSVC reference controller's commands, case C2 of the paper with random wave phases.
-# Observation: 32 entries. The shipped agents/pretrained/ppo_residual was trained with
+# PPO on the residual action: a correction (+-30 N thrust, +-0.7 rad pitch) added to the
+# FSVC reference controller's commands, case C2 of the paper with random wave phases, trained
+# on 15 s episodes (the first seconds, where the FSVC lets the slack-capable cable go slack,
+# come four times as often as in 60 s episodes) with twice the default effort weight (so
+# that it tracks better than the FSVC at no more energy). Observation: 32 entries. The shipped
+# agents/pretrained/ppo_residual was trained with
 #   uavbuoy train configs/train/ppo_residual.yaml
 #
 # rl-baselines3-zoo hyperparameter format: the block under the env id is what
@@ -37,6 +40,8 @@ uavbuoy/UAVBuoy-v0:
   env_kwargs:
     scenario: icra2021_c2
     action_mode: residual
-    residual_thrust_range: 15.0
-    residual_pitch_range: 0.35
-    reward: {velocity_scale: 0.1}
+    residual_thrust_range: 30.0
+    residual_pitch_range: 0.7
+    reward: {velocity_scale: 0.1, effort: 0.1}
+    episode_duration: 15.0       # s; max_episode_steps must match (15 s at 50 Hz)
+    max_episode_steps: 750
