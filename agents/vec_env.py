@@ -47,16 +47,21 @@ class NativeVecEnv(VecEnv):
         self._actions = np.asarray(actions)
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
-        obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
+        # the arrays only: SB3 reads these few info entries, the others are not built
+        obs, rewards, terminated, truncated = self.venv.step_arrays(self._actions)
         dones = terminated | truncated
-        cost = info["cost"]
-        infos: list[dict[str, Any]] = [{"cost": float(c)} for c in cost]
+        infos: list[dict[str, Any]] = [{"cost": c} for c in
+                                       self.venv.step_outputs("cost").tolist()]
         if dones.any():
-            for i in np.flatnonzero(dones):
+            success = self.venv.successes(dones, terminated)
+            ended = np.flatnonzero(dones)
+            reasons = dict(zip(np.flatnonzero(terminated).tolist(),
+                               self.venv.termination_reasons(terminated), strict=True))
+            for i in ended:
                 infos[i]["terminal_observation"] = obs[i].copy()
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-                infos[i]["is_success"] = bool(info["is_success"][i])
-                infos[i]["termination_reason"] = info["termination_reason"][i]
+                infos[i]["is_success"] = bool(success[i])
+                infos[i]["termination_reason"] = reasons.get(int(i))
             obs = self.venv.restart(dones)
         return obs, rewards.astype(np.float32), dones, infos
 

@@ -154,3 +154,33 @@ def test_sb3_adapter_same_step_reset_and_ppo_smoke():
                     batch_size=64, n_epochs=1, seed=0, verbose=0)
     model.learn(256)
     assert model.num_timesteps == 256
+
+
+def test_sb3_adapter_infos_match_the_single_env():
+    """The adapter builds its few info entries without the vector env's info dict: cost every
+    step, and at an episode's end is_success, termination_reason and TimeLimit.truncated as the
+    single env reports them (env 0 ends on a slack cable, env 1 on the 1 s time limit)."""
+    pytest.importorskip("stable_baselines3")
+    from agents.vec_env import NativeVecEnv
+
+    kw = {"episode_duration": 1.0, "max_episode_steps": 50}
+    venv = NativeVecEnv(2, seed=0, **kw)
+    venv.reset()
+    singles = [gym.make(ENV_ID, **kw) for _ in range(2)]
+    for i, env in enumerate(singles):
+        env.reset(seed=i)
+    act = np.array([[-1.0, 0.0], [-0.45, 0.2]], dtype=np.float32)
+    ends = {0: 0, 1: 0}
+    for _ in range(120):
+        _, _, done, infos = venv.step(act)
+        for i, env in enumerate(singles):
+            _, _, term, trunc, info = env.step(act[i])
+            assert infos[i]["cost"] == info["cost"]
+            assert done[i] == (term or trunc)
+            if term or trunc:
+                ends[i] += 1
+                assert infos[i]["is_success"] == info["is_success"]
+                assert infos[i]["termination_reason"] == info["termination_reason"]
+                assert infos[i]["TimeLimit.truncated"] == (trunc and not term)
+                env.reset()
+    assert ends[0] >= 1 and ends[1] >= 2

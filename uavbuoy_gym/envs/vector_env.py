@@ -71,6 +71,9 @@ class UAVBuoyVectorEnv(VectorEnv):
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
         self._autoreset = np.zeros(num_envs, dtype=np.bool_)
         self._all = np.ones(num_envs, dtype=np.bool_)
+        # the envs that started a new episode in the last step, and what they drew
+        self._resetting = np.zeros(num_envs, dtype=np.bool_)
+        self._episodes: list[dict[str, Any]] = []
         use_threads = num_envs >= PARALLEL_THRESHOLD if threads is None else threads
         self._step = core.step_rows_parallel if use_threads else core.step_rows
         self._reference = None
@@ -140,6 +143,16 @@ class UAVBuoyVectorEnv(VectorEnv):
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                                   dict[str, Any]]:
+        obs, rewards, terminated, truncated = self.step_arrays(actions)
+        infos = self._infos(self._all, terminated, truncated)
+        if self._episodes:
+            self._add_episode_infos(infos, self._resetting, self._episodes)
+        return obs, rewards, terminated, truncated, infos
+
+    def step_arrays(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                        np.ndarray]:
+        """:meth:`step` without building the infos (for adapters that read only a few
+        entries, see :meth:`step_outputs`): observations, rewards, terminated, truncated."""
         try:
             self._act[:] = actions
         except (ValueError, TypeError):
@@ -151,7 +164,8 @@ class UAVBuoyVectorEnv(VectorEnv):
                          self._out, stepping)
         if bad >= 0:
             raise ValueError(f"actions[{bad}] contains NaN or inf: {self._act[bad].tolist()}")
-        episodes = self._start_episodes(resetting, None) if resetting.any() else []
+        self._episodes = self._start_episodes(resetting, None) if resetting.any() else []
+        self._resetting = resetting
         terminated = self._out[:, core.O_TERMINATED] > 0.5
         truncated = self._out[:, core.O_TRUNCATED] > 0.5
         terminated[resetting] = False
@@ -160,11 +174,24 @@ class UAVBuoyVectorEnv(VectorEnv):
         rewards[resetting] = 0.0
         if self._reference is not None:
             self._update_reference(~(terminated | truncated))
-        infos = self._infos(self._all, terminated, truncated)
-        if episodes:
-            self._add_episode_infos(infos, resetting, episodes)
         self._autoreset = terminated | truncated
-        return self._obs.copy(), rewards, terminated, truncated, infos
+        return self._obs.copy(), rewards, terminated, truncated
+
+    def step_outputs(self, key: str) -> np.ndarray:
+        """One ``info`` entry of the last step for every env (a copy), without the others."""
+        return self._out[:, core.O_COST + core.INFO_KEYS.index(key)].copy()
+
+    def termination_reasons(self, rows: np.ndarray) -> list[str]:
+        """``info["termination_reason"]`` of the last step for the envs in ``rows``."""
+        return [core.REASONS[int(self._out[i, core.O_REASON])] for i in np.flatnonzero(rows)]
+
+    def successes(self, done: np.ndarray, terminated: np.ndarray) -> np.ndarray:
+        """``info["is_success"]`` of the envs whose episode ended in the last step."""
+        n_viol = sum(self._out[:, c] for c in (core.O_N_SLACK, core.O_N_HANG, core.O_N_FLY,
+                                               core.O_N_UAV))
+        ok = (~terminated & (n_viol == 0)
+              & (self._out[:, core.O_MEAN_EV] / 100.0 < self.config.success_max_velocity_error))
+        return np.where(done, ok, False)
 
     def restart(self, rows: np.ndarray) -> np.ndarray:
         """Start new episodes now in ``rows`` (bool mask), for same-step autoreset wrappers;
@@ -194,11 +221,7 @@ class UAVBuoyVectorEnv(VectorEnv):
         infos["_termination_reason"] = mask
         done = terminated | truncated
         if done.any():
-            n_viol = sum(self._out[:, c] for c in (core.O_N_SLACK, core.O_N_HANG, core.O_N_FLY,
-                                                   core.O_N_UAV))
-            ok = (~terminated & (n_viol == 0)
-                  & (self._out[:, core.O_MEAN_EV] / 100.0 < self.config.success_max_velocity_error))
-            infos["is_success"] = np.where(done, ok, False)
+            infos["is_success"] = self.successes(done, terminated)
             infos["_is_success"] = done
         return infos
 
