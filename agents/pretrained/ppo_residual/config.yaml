@@ -1,5 +1,5 @@
 # resolved by uavbuoy train from configs/train/ppo_residual.yaml; runs as it is with
-# uavbuoy train agents/pretrained/ppo_residual/config.yaml
+# uavbuoy train /work/exp3/ship_residual/config.yaml
 algo: ppo
 seed: 0
 checkpoint_freq: 100000
@@ -29,7 +29,10 @@ uavbuoy/UAVBuoy-v0:
   env_kwargs:
     scenario: icra2021_c2
     action_mode: residual
-    residual_thrust_range: 15.0
-    residual_pitch_range: 0.35
+    residual_thrust_range: 30.0
+    residual_pitch_range: 0.7
     reward:
       velocity_scale: 0.1
+      effort: 0.1
+    episode_duration: 15.0
+    max_episode_steps: 750
