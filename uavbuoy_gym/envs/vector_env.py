@@ -215,8 +215,8 @@ class UAVBuoyVectorEnv(VectorEnv):
         infos: dict[str, Any] = dict(zip(core.INFO_KEYS, block, strict=True))
         infos.update(dict.fromkeys(_MASK_KEYS, mask))
         reasons = np.full(self.num_envs, None, dtype=object)
-        for i in np.flatnonzero(terminated):
-            reasons[i] = core.REASONS[int(self._out[i, core.O_REASON])]
+        if terminated.any():
+            reasons[terminated] = self.termination_reasons(terminated)
         infos["termination_reason"] = reasons
         infos["_termination_reason"] = mask
         done = terminated | truncated
