@@ -156,16 +156,21 @@ def test_pid_c2_goes_slack_and_the_force_is_zero_then(pid_c2):
 def test_slack_report_numbers(get_scenario):
     """The report ``uavbuoy reproduce`` prints: 0.348 s of negative tension on the rigid cable
     against 7.47 s of slack in 14 phases, snaps above 1 kN, the UAV 2.65 m inside the cable
-    length at worst."""
+    length at worst.
+
+    The snaps make the elastic run sensitive: a change of the step's arithmetic at the rounding
+    level (1e-16) was measured to move the slack time by 6 ms and the largest snap by 0.07 %,
+    so those two are pinned to a few times that; the rigid numbers agree to 1e-11.
+    """
     from agents.slack_report import slack_metrics, slack_study
 
     m = slack_metrics(slack_study(get_scenario("C2", "default")))
     assert m["rigid_negative_s"] == pytest.approx(0.348)
     assert m["rigid_min_tension_N"] == pytest.approx(-0.5859, abs=1e-4)
-    assert m["elastic_slack_s"] == pytest.approx(7.47)
+    assert m["elastic_slack_s"] == pytest.approx(7.47, abs=0.02)
     assert m["elastic_slack_phases"] == 14
     assert m["elastic_first_slack_s"] == pytest.approx(0.47, abs=0.005)
-    assert m["elastic_max_force_N"] == pytest.approx(1171.6, rel=1e-3)
+    assert m["elastic_max_force_N"] == pytest.approx(1171.6, rel=3e-3)
     assert m["elastic_max_slack_cm"] == pytest.approx(265.0, abs=0.1)
     # while slack the UAV still carries part of the cable's weight: (m_c/2) g sin(alpha) order
     assert 1.0 < m["elastic_uav_tension_while_slack_N"] < 2.5
@@ -494,17 +499,21 @@ def test_short_waves_and_slack_snaps_do_not_diverge(tmp_path):
     env = gym.make(ENV_ID, scenario=str(path), episode_duration=30.0, max_episode_steps=1500,
                    termination=NO_TERMINATION)
     pol = FSVCPolicy.for_env(env)
+    airborne = []
     for seed in range(5):
         obs, _ = env.reset(seed=seed)
         pol.reset()
-        airborne, steps = 0, 0
+        n, steps = 0, 0
         term = trunc = False
         while not (term or trunc):
             obs, _, term, trunc, info = env.step(pol.predict(obs)[0])
-            airborne += info["immersion"] == 0.0
+            n += info["immersion"] == 0.0
             steps += 1
         assert trunc and not term and steps == 1500, (seed, info["termination_reason"])
-        assert airborne > 0  # the buoy did leave the water
+        airborne.append(n)
+    # the buoy did leave the water; in which seeds is chaotic (the snaps amplify rounding: a
+    # rounding-level change of the step once turned 5 of 5 seeds into 4 of 5)
+    assert sum(n > 0 for n in airborne) >= 3, airborne
 
 
 @pytest.mark.parametrize("mode, n_obs", [("thrust_pitch", 32), ("residual", 34)])
