@@ -54,14 +54,12 @@ class NativeVecEnv(VecEnv):
                                        self.venv.step_outputs("cost").tolist()]
         if dones.any():
             success = self.venv.successes(dones, terminated)
-            ended = np.flatnonzero(dones)
-            reasons = dict(zip(np.flatnonzero(terminated).tolist(),
-                               self.venv.termination_reasons(terminated), strict=True))
-            for i in ended:
+            reasons = self.venv.termination_reasons(terminated)
+            for i in np.flatnonzero(dones):
                 infos[i]["terminal_observation"] = obs[i].copy()
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
                 infos[i]["is_success"] = bool(success[i])
-                infos[i]["termination_reason"] = reasons.get(int(i))
+                infos[i]["termination_reason"] = reasons[i]
             obs = self.venv.restart(dones)
         return obs, rewards.astype(np.float32), dones, infos
 

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import collections
-import inspect
 import math
 import os
 import re
@@ -123,21 +122,14 @@ def dynamic_count() -> tuple[collections.Counter[str], int]:
     cmath = _counting_math()
     modules = [m for name, m in sys.modules.items()
                if name.startswith("uavbuoy_gym") and getattr(m, "math", None) is math]
-    # a plant step that can carry the sea and trigonometry from plant_outputs to plant_advance
-    # (as the env's substep loop does) is counted in that steady state
-    extra = ()
-    if "base" in inspect.signature(plant.plant_advance.py_func).parameters:
-        extra = (_objects(np.full((waves.shape[0] + 3, 3), np.nan)),)
     with pure_python():
         for m in modules:
             m.math = cmath
         try:
-            if extra:
-                plant.plant_outputs(so, po, wo, CountingFloat(cur), yo, *extra)
             COUNTS.clear()
             plant.plant_advance(so, po, wo, CountingFloat(cur), CountingFloat(30.0),
-                                CountingFloat(0.0), yo, *extra)
-            plant.plant_outputs(so, po, wo, CountingFloat(cur), yo, *extra)
+                                CountingFloat(0.0), yo)
+            plant.plant_outputs(so, po, wo, CountingFloat(cur), yo)
         finally:
             for m in modules:
                 m.math = math

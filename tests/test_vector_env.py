@@ -170,17 +170,21 @@ def test_sb3_adapter_infos_match_the_single_env():
     for i, env in enumerate(singles):
         env.reset(seed=i)
     act = np.array([[-1.0, 0.0], [-0.45, 0.2]], dtype=np.float32)
-    ends = {0: 0, 1: 0}
-    for _ in range(120):
+    ends: dict[int, list[tuple[int, str | None, bool, bool]]] = {0: [], 1: []}
+    for k in range(120):
         _, _, done, infos = venv.step(act)
         for i, env in enumerate(singles):
             _, _, term, trunc, info = env.step(act[i])
             assert infos[i]["cost"] == info["cost"]
             assert done[i] == (term or trunc)
             if term or trunc:
-                ends[i] += 1
                 assert infos[i]["is_success"] == info["is_success"]
                 assert infos[i]["termination_reason"] == info["termination_reason"]
                 assert infos[i]["TimeLimit.truncated"] == (trunc and not term)
+                ends[i].append((k, infos[i]["termination_reason"],
+                                infos[i]["TimeLimit.truncated"], infos[i]["is_success"]))
                 env.reset()
-    assert ends[0] >= 1 and ends[1] >= 2
+    # the thrust cut slackens the cable in every episode's first step; the towing env runs
+    # into its 50-step limit twice, on track
+    assert ends[0] == [(k, "slack_cable", False, False) for k in range(120)]
+    assert ends[1] == [(49, None, True, True), (99, None, True, True)]

@@ -147,6 +147,24 @@ REASONS = ("", "slack_cable", "buoy_hanging", "fly_over", "uav_water_contact",
 R_NONE, R_SLACK, R_HANG, R_FLY, R_UAV, R_NUMERIC = range(6)
 
 
+def episode_success(out: np.ndarray, terminated: np.ndarray,
+                    max_velocity_error: float) -> np.ndarray:
+    """``info["is_success"]`` of the rows of ``out`` (B, N_OUT) whose episode just ended: not
+    ended by a constraint, no violation counted, mean |e_V| below ``max_velocity_error`` (m/s)."""
+    violations = out[:, O_N_SLACK] + out[:, O_N_HANG] + out[:, O_N_FLY] + out[:, O_N_UAV]
+    return (~terminated & (violations == 0)
+            & (out[:, O_MEAN_EV] / 100.0 < max_velocity_error))
+
+
+def termination_reasons(out: np.ndarray, terminated: np.ndarray) -> np.ndarray:
+    """``info["termination_reason"]`` of each row of ``out``: the reason's name where
+    ``terminated``, None elsewhere (object array)."""
+    reasons = np.full(out.shape[0], None, dtype=object)
+    for i in np.flatnonzero(terminated):
+        reasons[i] = REASONS[int(out[i, O_REASON])]
+    return reasons
+
+
 @njit(cache=True, inline="always")
 def _finite(a: np.ndarray) -> bool:
     # an explicit loop: numba compiles no generator expressions

@@ -169,7 +169,7 @@ class UAVBuoyEnv(gym.Env):
         if self._reference is not None:
             self._reference.reset()
             self._update_reference()
-        info = self._info(terminated=False, truncated=False)
+        info = self._info(False, False, self._out[0].tolist())
         info.update(self.model.episode_info(sc))
         if self.render_mode == "human":
             self.render()
@@ -215,20 +215,14 @@ class UAVBuoyEnv(gym.Env):
             self.render()
         return self._last_obs, values[core.O_REWARD], terminated, truncated, info
 
-    def _info(self, terminated: bool, truncated: bool,
-              values: list[float] | None = None) -> dict[str, Any]:
-        if values is None:
-            values = self._out[0].tolist()
+    def _info(self, terminated: bool, truncated: bool, values: list[float]) -> dict[str, Any]:
+        # values: the step's outputs row as Python floats
         info = dict(zip(core.INFO_KEYS, values[core.O_COST:], strict=True))
         info["termination_reason"] = core.REASONS[int(values[core.O_REASON])] if terminated \
             else None
         if terminated or truncated:
-            violations = sum(info[k] for k in ("n_slack_cable", "n_buoy_hanging", "n_fly_over",
-                                               "n_uav_water_contact"))
-            info["is_success"] = bool(
-                not terminated and violations == 0
-                and info["mean_abs_eV_cm_s"] / 100.0 < self.config.success_max_velocity_error
-            )
+            info["is_success"] = bool(core.episode_success(
+                self._out, np.array([terminated]), self.config.success_max_velocity_error)[0])
         return info
 
     # --- rendering -----------------------------------------------------------------------

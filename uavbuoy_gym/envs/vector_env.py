@@ -181,17 +181,15 @@ class UAVBuoyVectorEnv(VectorEnv):
         """One ``info`` entry of the last step for every env (a copy), without the others."""
         return self._out[:, core.O_COST + core.INFO_KEYS.index(key)].copy()
 
-    def termination_reasons(self, rows: np.ndarray) -> list[str]:
-        """``info["termination_reason"]`` of the last step for the envs in ``rows``."""
-        return [core.REASONS[int(self._out[i, core.O_REASON])] for i in np.flatnonzero(rows)]
+    def termination_reasons(self, terminated: np.ndarray) -> np.ndarray:
+        """``info["termination_reason"]`` of the last step: a name where ``terminated``, None
+        elsewhere."""
+        return core.termination_reasons(self._out, terminated)
 
     def successes(self, done: np.ndarray, terminated: np.ndarray) -> np.ndarray:
-        """``info["is_success"]`` of the envs whose episode ended in the last step."""
-        n_viol = sum(self._out[:, c] for c in (core.O_N_SLACK, core.O_N_HANG, core.O_N_FLY,
-                                               core.O_N_UAV))
-        ok = (~terminated & (n_viol == 0)
-              & (self._out[:, core.O_MEAN_EV] / 100.0 < self.config.success_max_velocity_error))
-        return np.where(done, ok, False)
+        """``info["is_success"]`` of the last step: set only where an episode ended (``done``)."""
+        ok = core.episode_success(self._out, terminated, self.config.success_max_velocity_error)
+        return done & ok
 
     def restart(self, rows: np.ndarray) -> np.ndarray:
         """Start new episodes now in ``rows`` (bool mask), for same-step autoreset wrappers;
@@ -214,10 +212,7 @@ class UAVBuoyVectorEnv(VectorEnv):
         mask.flags.writeable = False
         infos: dict[str, Any] = dict(zip(core.INFO_KEYS, block, strict=True))
         infos.update(dict.fromkeys(_MASK_KEYS, mask))
-        reasons = np.full(self.num_envs, None, dtype=object)
-        if terminated.any():
-            reasons[terminated] = self.termination_reasons(terminated)
-        infos["termination_reason"] = reasons
+        infos["termination_reason"] = self.termination_reasons(terminated)
         infos["_termination_reason"] = mask
         done = terminated | truncated
         if done.any():
