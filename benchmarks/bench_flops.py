@@ -22,8 +22,11 @@ the divisions count 1 each (one instruction, though a slow one).
 
 The peak is cores x GHz x SIMD doubles x 2 (an FMA is two FLOPs) x FMA ports, from
 ``/proc/cpuinfo`` (clock, ``avx512f``/``avx2``/``fma`` flags); the FMA ports per core are an
-assumption (2 on Intel server cores with AVX-512), printed with the result. The step is scalar
-code, so the scalar peak (SIMD width 1) is printed too.
+assumption (2 on Intel server cores with AVX-512), printed with the result. The single-state
+step ("compiled step alone") is scalar code, so the scalar peak (SIMD width 1) is printed too;
+the vector env steps blocks of envs through uavbuoy_gym.plant_batch, whose stage loops LLVM
+widens to four envs (AVX2). The dynamic count evaluates sin/cos/exp/log10 as the polynomials of
+uavbuoy_gym.elementary, so they appear as basic operations.
 
     python benchmarks/bench_flops.py [--seconds 2] [--envs 1024] [--threads N]
 """

@@ -192,19 +192,25 @@ DEFAULT_PROFILE = {
     ("default-rigid", "C2", "pid"): (25.013488, 35.688848, 60.565399),
     ("default-rigid", "C2", "fsvc"): (2.011831, 5.304413, 62.395419),
 }
+#: the PID's C2 run on the elastic cable goes slack and snaps taut again for 7.47 s, which
+#: makes it chaotic: replacing the C library's sin/cos/exp/log10 by the polynomials of
+#: uavbuoy_gym.elementary (a change at the rounding level) moved its mean |e_V| by 0.17 %
+DEFAULT_PROFILE_REL = {("default", "C2", "pid"): 5e-3}
 
 
 @pytest.mark.parametrize(("profile", "case", "controller"), list(DEFAULT_PROFILE))
 def test_default_profile_table2_regression(run_case, profile, case, controller):
     """Regression pins of Table II under the default profile (rod cable, heave friction, RK4),
-    elastic and rigid cable: V and z_u errors and energy to 1e-3 relative. The cable model
+    elastic and rigid cable: V and z_u errors and energy to 1e-3 relative (5e-3 for the chaotic
+    slack run, DEFAULT_PROFILE_REL). The cable model
     matters only where the cable goes slack: the PID in C2 (slack 7.47 s in all, against
     0.348 s of negative tension on the rigid cable)."""
     _, m = run_case(case, profile, controller)
     v, z, e = DEFAULT_PROFILE[(profile, case, controller)]
-    assert m["mean_abs_eV_cm_s"] == pytest.approx(v, rel=1e-3)
-    assert m["mean_abs_ez_cm"] == pytest.approx(z, rel=1e-3)
-    assert m["energy_kJ"] == pytest.approx(e, rel=1e-3)
+    rel = DEFAULT_PROFILE_REL.get((profile, case, controller), 1e-3)
+    assert m["mean_abs_eV_cm_s"] == pytest.approx(v, rel=rel)
+    assert m["mean_abs_ez_cm"] == pytest.approx(z, rel=rel)
+    assert m["energy_kJ"] == pytest.approx(e, rel=rel)
 
 
 # --------------------------------------------------------------------------------------

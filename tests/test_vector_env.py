@@ -33,8 +33,10 @@ def _assert_same_step(r1, r2, k):
 ])
 def test_batched_equals_sync_vector_env_across_autoresets(kwargs, min_ends):
     """Observations, rewards, terminations, truncations and every info array are identical to
-    SyncVectorEnv over the single env with the same seeds, across many autoresets."""
-    n = 4
+    SyncVectorEnv over the single env with the same seeds, across many autoresets. Eight envs
+    on two threads are two blocks of four rows, wide enough for the widened plant step
+    (uavbuoy_gym.plant_batch), which the single env, one row, does not take."""
+    n = 8
     native = gym.make_vec(ENV_ID, num_envs=n, **kwargs)
     sync = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync", **kwargs)
     assert isinstance(native, UAVBuoyVectorEnv)

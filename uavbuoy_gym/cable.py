@@ -29,6 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
+from uavbuoy_gym.elementary import fmax, select, sincos
 from uavbuoy_gym.hydro import added_mass_earth, damping_earth
 from uavbuoy_gym.layout import (
     P_AERO_KX,
@@ -61,9 +62,8 @@ def cable_tension(
     r = math.sqrt(dx * dx + dz * dz)
     rd = (dx * dvx + dz * dvz) / r
     stretch = r - p[P_L]
-    if stretch <= 0.0:
-        return 0.0, r, rd
-    return max(p[P_CABLE_K] * stretch + p[P_CABLE_C] * rd, 0.0), r, rd
+    tension = select(stretch > 0.0, fmax(p[P_CABLE_K] * stretch + p[P_CABLE_C] * rd, 0.0), 0.0)
+    return tension, r, rd
 
 
 @njit(cache=True, inline="always")
@@ -107,17 +107,16 @@ def elastic_accelerations(
     eta_z = zbd - vwz
     d11, d22, d12 = damping_earth(sb, cb, eta_x, eta_z, wetted_area, p)
     mb11, mb22, mb12 = added_mass_earth(sb, cb, p)
-    st = math.sin(theta_u)
-    ct = math.cos(theta_u)
+    st, ct = sincos(theta_u)
     fbx = tension * ex - (d11 * eta_x + d12 * eta_z)
     fbz = (tension * ez - (d12 * eta_x + d22 * eta_z) + p[P_RHO] * g * v_im
            - p[P_MB] * g - half_cable_weight)
-    fdx = fdz = 0.0
-    if p[P_WIND_ON] > 0.5:
-        rx = wind_x - xud
-        rz = -zud
-        fdx = p[P_AERO_KX] * rx * abs(rx)
-        fdz = p[P_AERO_KZ] * rz * abs(rz)
+    # drag only with a wind (a select, not a branch: uavbuoy_gym.plant_batch)
+    wind_on = p[P_WIND_ON] > 0.5
+    rx = wind_x - xud
+    rz = -zud
+    fdx = select(wind_on, p[P_AERO_KX] * rx * abs(rx), 0.0)
+    fdz = select(wind_on, p[P_AERO_KZ] * rz * abs(rz), 0.0)
     fux = u1 * st - tension * ex + fdx
     fuz = u1 * ct - tension * ez - p[P_MU] * g - half_cable_weight + fdz
     # buoy block B = M_b + m_c/3 I (M_b includes m_b); UAV block U I; coupling c I

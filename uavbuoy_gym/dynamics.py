@@ -12,6 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
+from uavbuoy_gym.elementary import sincos
 from uavbuoy_gym.hydro import added_mass_earth, damping_earth
 from uavbuoy_gym.layout import (
     P_AERO_KX,
@@ -77,11 +78,14 @@ def uav_drag(
     """Aerodynamic drag on the UAV (N), per axis, for a wind ``wind_x`` along x (m/s):
     F = 0.5 rho_a C_d A (w - v_u) |w - v_u| with v_u = [x_b' - l sin(a) a', z_b' + l cos(a) a'].
     Zero unless the scenario has wind (the authors' model has no UAV drag)."""
-    if p[P_WIND_ON] < 0.5:
-        return 0.0, 0.0
-    rx = wind_x - (xbd - p[P_L] * math.sin(alpha) * ald)
-    rz = -(zbd + p[P_L] * math.cos(alpha) * ald)
-    return p[P_AERO_KX] * rx * abs(rx), p[P_AERO_KZ] * rz * abs(rz)
+    fx = fz = 0.0
+    if p[P_WIND_ON] > 0.5:
+        sa, ca = sincos(alpha)
+        rx = wind_x - (xbd - p[P_L] * sa * ald)
+        rz = -(zbd + p[P_L] * ca * ald)
+        fx = p[P_AERO_KX] * rx * abs(rx)
+        fz = p[P_AERO_KZ] * rz * abs(rz)
+    return fx, fz
 
 
 @njit(cache=True, inline="always")
@@ -111,15 +115,13 @@ def accelerations(
     """
     g = p[P_G]
     ma = p[P_MA]
-    sa = math.sin(alpha)
-    ca = math.cos(alpha)
+    sa, ca = sincos(alpha)
     eta_x = xbd - vwx
     eta_z = zbd - vwz
     d11, d22, d12 = damping_earth(sb, cb, eta_x, eta_z, wetted_area, p)
     m11, m12, m13, m22, m23, m33 = mass_matrix_entries(sb, cb, sa, ca, p)
     ald2 = ald * ald
-    st = math.sin(theta_u)
-    ct = math.cos(theta_u)
+    st, ct = sincos(theta_u)
     rhs1 = u1 * st + ma * ca * ald2 - (d11 * eta_x + d12 * eta_z)
     rhs2 = (
         u1 * ct
@@ -152,8 +154,8 @@ def tension_radial(
     wind). Analytically a_u . e_r = x_b'' c + z_b'' s - l alpha_dot^2; the authors difference
     the UAV position twice.
     """
-    return (u1 * math.sin(alpha + theta_u) + drag_radial
-            - p[P_MU] * (radial_accel + p[P_G] * math.sin(alpha)))
+    return (u1 * sincos(alpha + theta_u)[0] + drag_radial
+            - p[P_MU] * (radial_accel + p[P_G] * sincos(alpha)[0]))
 
 
 @njit(cache=True)

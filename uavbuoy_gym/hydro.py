@@ -11,6 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
+from uavbuoy_gym.elementary import fmax, fmin, log10, select
 from uavbuoy_gym.layout import (
     P_A11,
     P_A33,
@@ -50,10 +51,11 @@ def buoy_pitch_sincos(slope: float, p: np.ndarray) -> tuple[float, float]:
     sin(atan s) = s / sqrt(1 + s^2) and cos(atan s) = 1 / sqrt(1 + s^2); past the clip the
     pitch is the limit, whose sine and cosine are in ``p``.
     """
-    if abs(slope) > p[P_PITCH_TAN]:
-        return math.copysign(p[P_PITCH_SIN], slope), p[P_PITCH_COS]
+    # one exit, so that the batched step's loops (uavbuoy_gym.plant_batch) stay straight-line
     c = 1.0 / math.sqrt(1.0 + slope * slope)
-    return slope * c, c
+    clipped = abs(slope) > p[P_PITCH_TAN]
+    return (select(clipped, math.copysign(p[P_PITCH_SIN], slope), slope * c),
+            select(clipped, p[P_PITCH_COS], c))
 
 
 @njit(cache=True, inline="always")
@@ -67,22 +69,22 @@ def immersion(zeta: float, z_b: float, p: np.ndarray) -> tuple[float, float]:
     lb = p[P_LB]
     hb = p[P_HB]
     half = hb / 2.0
-    v_im = lb * hb * min(max(zeta - z_b, -half), half) + lb * hb * hb / 2.0
-    depth = min(max(zeta - z_b + half, 0.0), hb)
+    v_im = lb * hb * fmin(fmax(zeta - z_b, -half), half) + lb * hb * hb / 2.0
+    depth = fmin(fmax(zeta - z_b + half, 0.0), hb)
     return v_im, lb * hb + 2.0 * lb * depth
 
 
 @njit(cache=True, inline="always")
 def ittc57(reynolds: float) -> float:
     """ITTC-57 friction line C_F = 0.075 / (log10 Re - 2)^2 (-)."""
-    d = math.log10(reynolds) - 2.0
+    d = log10(reynolds) - 2.0
     return 0.075 / (d * d)
 
 
 @njit(cache=True, inline="always")
 def skin_friction_coefficient(speed: float, p: np.ndarray) -> float:
     """ITTC-57 coefficient at a relative speed, Re = l_b |v| / nu clamped below (-)."""
-    return ittc57(max(p[P_LB] / p[P_NU] * abs(speed), p[P_RE_MIN]))
+    return ittc57(fmax(p[P_LB] / p[P_NU] * abs(speed), p[P_RE_MIN]))
 
 
 @njit(cache=True, inline="always")
@@ -112,25 +114,31 @@ def damping_earth(
     Returns ``(D_11, D_22, D_12)`` (N s/m). The switches in ``p`` select the model's
     rotation, friction line and heave selector (spec 2.6, 11.9, 11.11).
     """
-    if p[P_FRAME_AUTHORS] > 0.5:
-        nu_x = c * eta_x + s * eta_z
-        nu_z = -s * eta_x + c * eta_z
-        re_x, re_z = eta_x, eta_z  # the model takes Re from earth-frame components
-    else:
-        nu_x = c * eta_x - s * eta_z
-        nu_z = s * eta_x + c * eta_z
-        re_x, re_z = nu_x, nu_z
-    if p[P_ITTC] > 0.5:
-        cs_x = skin_friction_coefficient(re_x, p)
-        cs_z = skin_friction_coefficient(re_z, p)
-    else:
-        cs_x = p[P_CS1]
-        cs_z = p[P_CS2]
+    # selects in place of branches: the batched step (uavbuoy_gym.plant_batch) needs a
+    # straight-line loop body
+    authors = p[P_FRAME_AUTHORS] > 0.5
+    ittc = p[P_ITTC] > 0.5
+    heave_copy = p[P_HEAVE_COPY] > 0.5
+    cs1 = p[P_CS1]
+    cs2 = p[P_CS2]
+    nu_x = select(authors, c * eta_x + s * eta_z, c * eta_x - s * eta_z)
+    nu_z = select(authors, -s * eta_x + c * eta_z, s * eta_x + c * eta_z)
+    # the model takes Re from earth-frame components
+    re_x = select(authors, eta_x, nu_x)
+    re_z = select(authors, eta_z, nu_z)
+    # skin_friction_coefficient, written out: one more inline call with ``p`` keeps numba's
+    # reference count of ``p`` inside the batched loop
+    re_scale = p[P_LB] / p[P_NU]
+    re_min = p[P_RE_MIN]
+    fx = ittc57(fmax(re_scale * abs(re_x), re_min))
+    fz = ittc57(fmax(re_scale * abs(re_z), re_min))
+    cs_x = select(ittc, fx, cs1)
+    cs_z = select(ittc, fz, cs2)
     half_rho = 0.5 * p[P_RHO]
     ds_x = abs(nu_x) * wetted_area * half_rho * cs_x
     ds_z = abs(nu_z) * wetted_area * half_rho * cs_z
     d_x = ds_x + p[P_B11]
-    d_z = (ds_x if p[P_HEAVE_COPY] > 0.5 else ds_z) + p[P_B33]
+    d_z = select(heave_copy, ds_x, ds_z) + p[P_B33]
     return (
         d_z * s * s + d_x * c * c,
         d_x * s * s + d_z * c * c,

@@ -1,8 +1,11 @@
 """The plant step: sea + buoy + cable + UAV + rotor lag, advanced by forward Euler or RK4.
 
 State, parameter and output vectors follow :mod:`uavbuoy_gym.layout`. Every function works on
-one state vector; the batched kernels loop over a leading axis and call these, so the single
-env, the vector env and the closed-loop runner share one implementation.
+one state vector: the single env and the closed-loop runner call them; the vector env's blocks
+of envs go through :mod:`uavbuoy_gym.plant_batch`, which evaluates the same inline physics
+functions (:func:`buoy_terms`, :func:`uavbuoy_gym.sea.sea_component`,
+:func:`uavbuoy_gym.cable.elastic_accelerations`) in the same order, so that both give the same
+numbers bit for bit.
 
 Per-step order (spec section 1): :func:`plant_outputs` computes every algebraic quantity from
 the state at step k (sea, applied actuator outputs, accelerations, tension); the controller
@@ -18,6 +21,7 @@ from numba import njit
 
 from uavbuoy_gym.cable import elastic_accelerations, elevation
 from uavbuoy_gym.dynamics import accelerations, tension_radial, uav_drag
+from uavbuoy_gym.elementary import exp, fmax, fmin, select, sincos
 from uavbuoy_gym.hydro import buoy_pitch_sincos, immersion
 from uavbuoy_gym.layout import (
     N_OUTPUTS,
@@ -99,18 +103,28 @@ __all__ = [
 
 
 @njit(cache=True, inline="always")
+def buoy_terms(zeta: float, slope: float, zb: float, y1: float, y2: float, first: bool,
+               p: np.ndarray) -> tuple[float, float, float, float, float, float]:
+    """What both cable models need besides the sea: the buoy pitch's sine and cosine from the
+    wave slope (zero at k = 0 where the model forces it), the saturated actuator outputs (N,
+    N m) and the immersion (m^3, m^2). Returns ``(sin theta_b, cos theta_b, u1, u2, V_im,
+    A_wt)``."""
+    zero = first & (p[P_PITCH_ZERO0] > 0.5)
+    sb, cb = buoy_pitch_sincos(slope, p)
+    sb = select(zero, 0.0, sb)
+    cb = select(zero, 1.0, cb)
+    u1 = fmin(fmax(y1, p[P_U1_MIN]), p[P_U1_MAX])
+    u2 = fmin(fmax(y2, -p[P_U2_MAX]), p[P_U2_MAX])
+    v_im, awt = immersion(zeta, zb, p)
+    return sb, cb, u1, u2, v_im, awt
+
+
+@njit(cache=True, inline="always")
 def _buoy_inputs(xb: float, zb: float, y1: float, y2: float, t: float, first: bool,
                  p: np.ndarray, waves: np.ndarray, current: float) -> tuple:
-    # what both cable models need at one point: the sea at the buoy, its pitch, the
-    # saturated actuator outputs and the immersion
+    # what both cable models need at one point: the sea at the buoy and buoy_terms
     zeta, vwx, vwz, slope = sea_point(waves, current, xb, zb, t, p[P_H], 0.5 * p[P_HB])
-    if first and p[P_PITCH_ZERO0] > 0.5:
-        sb, cb = 0.0, 1.0
-    else:
-        sb, cb = buoy_pitch_sincos(slope, p)
-    u1 = min(max(y1, p[P_U1_MIN]), p[P_U1_MAX])
-    u2 = min(max(y2, -p[P_U2_MAX]), p[P_U2_MAX])
-    v_im, awt = immersion(zeta, zb, p)
+    sb, cb, u1, u2, v_im, awt = buoy_terms(zeta, slope, zb, y1, y2, first, p)
     return zeta, vwx, vwz, slope, sb, cb, u1, u2, v_im, awt
 
 
@@ -148,8 +162,7 @@ def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
         s[S_XB], s[S_ZB], al, s[S_XBD], s[S_ZBD], s[S_ALD], s[S_TH],
         s[S_Y1], s[S_Y2], t, k == 0.0, p, waves, current,
     )
-    ca = math.cos(al)
-    sa = math.sin(al)
+    sa, ca = sincos(al)
     xu = s[S_XB] + p[P_L] * ca
     zu = s[S_ZB] + p[P_L] * sa
     # backward differences in the model's form u/T - m (spec 1, Discrete Derivative)
@@ -294,29 +307,29 @@ def _stretched(x: tuple, length: float) -> bool:
     return dx * dx + dz * dz > length * length
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _rk4_elastic(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float,
                  y1: float, y2: float, t0: float, p: np.ndarray, waves: np.ndarray,
                  current: float) -> tuple:
     # one RK4 step of length h from tau after the step start; the rotor lag is exact at
     # every stage time (as in the rigid step)
     tm = p[P_TM]
-    ah = math.exp(-(tau + 0.5 * h) / tm)
+    ah = exp(-(tau + 0.5 * h) / tm)
     y1h = u1c + (y1 - u1c) * ah
     y2h = u2c + (y2 - u2c) * ah
     t = t0 + tau
     k2 = _elastic_rates(_axpy(x, 0.5 * h, k1), y1h, y2h, t + 0.5 * h, p, waves, current)
     k3 = _elastic_rates(_axpy(x, 0.5 * h, k2), y1h, y2h, t + 0.5 * h, p, waves, current)
-    a1 = math.exp(-(tau + h) / tm)
+    a1 = exp(-(tau + h) / tm)
     k4 = _elastic_rates(_axpy(x, h, k3), u1c + (y1 - u1c) * a1, u2c + (y2 - u2c) * a1,
                         t + h, p, waves, current)
     return _rk4_combine(x, h / 6.0, k1, k2, k3, k4)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _lag_rates(x: tuple, tau: float, u1c: float, u2c: float, y1: float, y2: float,
                t0: float, p: np.ndarray, waves: np.ndarray, current: float) -> tuple:
-    a0 = math.exp(-tau / p[P_TM])
+    a0 = exp(-tau / p[P_TM])
     return _elastic_rates(x, u1c + (y1 - u1c) * a0, u2c + (y2 - u2c) * a0, t0 + tau,
                           p, waves, current)
 
@@ -382,7 +395,7 @@ def plant_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     if p[P_RK4] > 0.5:
         t = s[S_K] * dt
         h = dt / 2.0
-        ah = math.exp(-h / p[P_TM])
+        ah = exp(-h / p[P_TM])
         y1h = u1c + (y1 - u1c) * ah
         y2h = u2c + (y2 - u2c) * ah
         # stage 2
@@ -493,12 +506,13 @@ def settle_cable(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float
     d = derivatives(xb, zb, al, xbd, zbd, ald, th, s[S_Y1], s[S_Y2], t, s[S_K] == 0.0,
                     p, waves, current)
     xdd, zdd, add, u1 = d[0], d[1], d[2], d[4]
-    ca, sa = math.cos(al), math.sin(al)
+    sa, ca = sincos(al)
     l = p[P_L]
     axu = xdd - l * (sa * add + ca * ald * ald)
     azu = zdd + l * (ca * add - sa * ald * ald)
-    fx = u1 * math.sin(th)
-    fz = u1 * math.cos(th) - (p[P_MU] + 0.5 * p[P_MC]) * p[P_G]
+    st, ct = sincos(th)
+    fx = u1 * st
+    fz = u1 * ct - (p[P_MU] + 0.5 * p[P_MC]) * p[P_G]
     if p[P_WIND_ON] > 0.5:
         dx_, dz_ = uav_drag(al, xbd, zbd, ald, wind_speed(t, p), p)
         fx += dx_

@@ -16,6 +16,7 @@ from numba import njit
 from pydantic import Field
 from pydantic.dataclasses import dataclass
 
+from uavbuoy_gym.elementary import exp, fmin, sincos
 from uavbuoy_gym.params import STRICT, Finite, NonNegative, Positive
 
 __all__ = [
@@ -141,24 +142,38 @@ def sea_point(
     vx = current
     vz = 0.0
     slope = 0.0
+    height = fmin(z - mean_level, crest_height(waves, clearance))
+    for n in range(waves.shape[0]):
+        w = waves[n]
+        dzeta, dvx, dvz, dslope = sea_component(
+            w[WAVE_AMPLITUDE], w[WAVE_OMEGA], w[WAVE_K], w[WAVE_DIRECTION], w[WAVE_PHASE],
+            w[WAVE_STOKES], x, height, t)
+        zeta += dzeta
+        vx += dvx
+        vz += dvz
+        slope += dslope
+    return zeta, vx, vz, slope
+
+
+@njit(cache=True, inline="always")
+def crest_height(waves: np.ndarray, clearance: float) -> float:
+    """sum(A) + ``clearance`` (m): the highest height above the mean level at which
+    :func:`sea_point` evaluates the decay."""
     crest = clearance
     for n in range(waves.shape[0]):
         crest += abs(waves[n, WAVE_AMPLITUDE])
-    height = min(z - mean_level, crest)
-    for n in range(waves.shape[0]):
-        a = waves[n, WAVE_AMPLITUDE]
-        om = waves[n, WAVE_OMEGA]
-        k = waves[n, WAVE_K]
-        d = waves[n, WAVE_DIRECTION]
-        phi = waves[n, WAVE_PHASE] + om * (d * t) - k * x
-        s = math.sin(phi)
-        c = math.cos(phi)
-        decay = math.exp(k * height)
-        zeta += a * s
-        vx += waves[n, WAVE_STOKES] + d * om * a * s * decay
-        vz += d * om * a * c * decay
-        slope += a * k * c
-    return zeta, vx, vz, slope
+    return crest
+
+
+@njit(cache=True, inline="always")
+def sea_component(a: float, om: float, k: float, d: float, phase: float, stokes: float,
+                  x: float, height: float, t: float) -> tuple[float, float, float, float]:
+    """One component's share of :func:`sea_point`: the columns ``WAVE_*`` of its row, at
+    ``x`` (m), ``height`` above the mean level (m, already capped) and time ``t`` (s). Returns
+    its elevation (m), its water velocity with Stokes drift (m/s) and its slope A k cos phi."""
+    s, c = sincos(phase + om * (d * t) - k * x)
+    decay = exp(k * height)
+    return a * s, stokes + d * om * a * s * decay, d * om * a * c * decay, a * k * c
 
 
 @njit(cache=True, inline="always")
@@ -166,11 +181,13 @@ def surface_elevation(waves: np.ndarray, x: float, t: float, mean_level: float) 
     """Absolute surface elevation zeta(x, t) (m), eq_water_surface_elevation."""
     zeta = mean_level
     for n in range(waves.shape[0]):
-        om = waves[n, WAVE_OMEGA]
-        phi = (
-            waves[n, WAVE_PHASE]
-            + om * (waves[n, WAVE_DIRECTION] * t)
-            - waves[n, WAVE_K] * x
-        )
-        zeta += waves[n, WAVE_AMPLITUDE] * math.sin(phi)
+        w = waves[n]
+        zeta += w[WAVE_AMPLITUDE] * surface_sine(w[WAVE_OMEGA], w[WAVE_K], w[WAVE_DIRECTION],
+                                                 w[WAVE_PHASE], x, t)
     return zeta
+
+
+@njit(cache=True, inline="always")
+def surface_sine(om: float, k: float, d: float, phase: float, x: float, t: float) -> float:
+    """sin phi of one component at ``x`` (m) and ``t`` (s): its elevation over its amplitude."""
+    return sincos(phase + om * (d * t) - k * x)[0]

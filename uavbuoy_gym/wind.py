@@ -17,6 +17,7 @@ from numba import njit
 from pydantic import Field
 from pydantic.dataclasses import dataclass
 
+from uavbuoy_gym.elementary import sincos
 from uavbuoy_gym.layout import P_GUST0, P_WIND_MEAN, P_WIND_ON
 from uavbuoy_gym.params import STRICT, Finite, NonNegative, Positive
 
@@ -55,10 +56,10 @@ def pack_wind(wind: Wind | None, v: np.ndarray) -> None:
 def wind_speed(t: float, p: np.ndarray) -> float:
     """w(t) along x (m/s) from the packed plant parameters; 0 without a wind (no drag then,
     and four sines fewer in every derivative evaluation)."""
-    if p[P_WIND_ON] < 0.5:
-        return 0.0
-    w = p[P_WIND_MEAN]
-    for i in range(MAX_GUSTS):
-        j = P_GUST0 + 3 * i
-        w += p[j] * math.sin(p[j + 1] * t + p[j + 2])
+    w = 0.0
+    if p[P_WIND_ON] > 0.5:  # one exit: see uavbuoy_gym.plant_batch
+        w = p[P_WIND_MEAN]
+        for i in range(MAX_GUSTS):
+            j = P_GUST0 + 3 * i
+            w += p[j] * sincos(p[j + 1] * t + p[j + 2])[0]
     return w

@@ -16,6 +16,7 @@ from numba import njit, prange
 
 from uavbuoy_gym.attitude import N_PITCH_GAINS, N_PITCH_STATE, pitch_loop
 from uavbuoy_gym.constraints import fly_over_margin, hanging_margin, taut_cable_margin
+from uavbuoy_gym.elementary import exp
 from uavbuoy_gym.layout import (
     N_OUTPUTS,
     N_PLANT_PARAMS,
@@ -72,6 +73,14 @@ from uavbuoy_gym.measurements import (
     measure,
 )
 from uavbuoy_gym.plant import plant_advance, plant_outputs
+from uavbuoy_gym.plant_batch import (
+    MIN_ROWS,
+    N_SCRATCH,
+    advance_rows,
+    outputs_rows,
+    transpose_seas,
+)
+from uavbuoy_gym.sea import WAVE_COLUMNS
 from uavbuoy_gym.setpoint import setpoint_rate, setpoint_value
 
 # --- workspace row -----------------------------------------------------------------------
@@ -328,52 +337,153 @@ def _commands(row: np.ndarray, cfg: np.ndarray, action: np.ndarray) -> None:
         row[W_CMD + 1] = a1 * rng
 
 
-@njit(cache=True)
-def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray,
-              action: np.ndarray, obs: np.ndarray, out: np.ndarray) -> None:
+@njit(cache=True, inline="always")
+def _torque_command(row: np.ndarray, cfg: np.ndarray, g: np.ndarray) -> float:
+    # the torque command of a row (N m): its own in thrust_torque mode, else the pitch loop's
+    s = row[W_S:W_S + N_STATE]
+    if cfg[E_MODE] == MODE_THRUST_TORQUE:
+        return row[W_CMD + 1]
+    return pitch_loop(row[W_CMD + 1], s[S_TH], s[S_OM], s[S_K] == 0.0, g,
+                      row[W_PS:W_PS + N_PITCH_STATE])
+
+
+@njit(cache=True, inline="always")
+def _sample(row: np.ndarray, cfg: np.ndarray, worst_taut: float, worst_hang: float,
+            worst_fly: float, worst_uav: float, u1_prev: float, u1_sum: float) -> tuple:
+    """One physics sample of a row's control step: energy and running metrics, and the
+    constraint margins' minima over the step. Returns the updated ``(worst_taut, worst_hang,
+    worst_fly, worst_uav, u1_prev, u1_sum)``."""
+    p = cfg[E_P0:E_P0 + N_PLANT_PARAMS]
+    s = row[W_S:W_S + N_STATE]
+    y = row[W_Y:W_Y + N_OUTPUTS]
+    acc = row[W_ACC:W_ACC + N_ACC]
+    acc[A_ENERGY] += 0.5 * (u1_prev + y[Y_U1]) * p[P_DT]
+    _accumulate(row, cfg)
+    tension = y[Y_TENSION]
+    imm = y[Y_VIM] / p[P_VOL]
+    worst_taut = min(worst_taut, taut_cable_margin(tension, cfg[E_T_FLOOR]))
+    if p[P_CABLE_ELASTIC] > 0.5:
+        # the tension at the UAV stays positive on a slack cable (the cable's weight): its
+        # own force is what tells slack
+        worst_taut = min(worst_taut, y[Y_AXIAL])
+    worst_hang = min(worst_hang, hanging_margin(tension, s[S_AL], p),
+                     imm - cfg[E_HANG_IMM] if cfg[E_HANG_IMM] > 0.0 else np.inf)
+    worst_fly = min(worst_fly, fly_over_margin(imm, cfg[E_IMM_FLOOR]))
+    worst_uav = min(worst_uav, y[Y_ZU] - y[Y_ZETA_U] - cfg[E_CLEAR_FLOOR])
+    return worst_taut, worst_hang, worst_fly, worst_uav, y[Y_U1], u1_sum + y[Y_U1]
+
+
+@njit(cache=True, error_model="numpy")
+def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.ndarray,
+              obs: np.ndarray, out: np.ndarray) -> None:
+    """One control step of one row by the single-state plant step (the single env)."""
     _commands(row, cfg, action)
-    cmd = row[W_CMD:W_CMD + 2]
     p = cfg[E_P0:E_P0 + N_PLANT_PARAMS]
     g = cfg[E_G0:E_G0 + N_PITCH_GAINS]
     s = row[W_S:W_S + N_STATE]
     y = row[W_Y:W_Y + N_OUTPUTS]
-    ps = row[W_PS:W_PS + N_PITCH_STATE]
-    acc = row[W_ACC:W_ACC + N_ACC]
     cur = row[W_CUR]
-    dt = p[P_DT]
-    torque_mode = cfg[E_MODE] == MODE_THRUST_TORQUE
-    t_floor = cfg[E_T_FLOOR]
-    elastic = p[P_CABLE_ELASTIC] > 0.5
-    worst_taut = np.inf
-    worst_hang = np.inf
-    worst_fly = np.inf
-    worst_uav = np.inf
-    failed = False
+    wt = wh = wf = wu = np.inf
     u1_prev = y[Y_U1]
     u1_sum = 0.0
-    nsub = int(cfg[E_NSUB])
-    for _ in range(nsub):
-        u2c = cmd[1] if torque_mode else pitch_loop(cmd[1], s[S_TH], s[S_OM], s[S_K] == 0.0, g, ps)
-        plant_advance(s, p, waves, cur, cmd[0], u2c, y)
+    failed = False
+    for _ in range(int(cfg[E_NSUB])):
+        u2c = _torque_command(row, cfg, g)
+        plant_advance(s, p, waves, cur, row[W_CMD], u2c, y)
         plant_outputs(s, p, waves, cur, y)
         if not (_finite(s) and _finite(y)):
             failed = True
             break
-        acc[A_ENERGY] += 0.5 * (u1_prev + y[Y_U1]) * dt
-        u1_prev = y[Y_U1]
-        u1_sum += y[Y_U1]
-        _accumulate(row, cfg)
-        tension = y[Y_TENSION]
-        imm = y[Y_VIM] / p[P_VOL]
-        worst_taut = min(worst_taut, taut_cable_margin(tension, t_floor))
-        if elastic:
-            # the tension at the UAV stays positive on a slack cable (the cable's weight):
-            # its own force is what tells slack
-            worst_taut = min(worst_taut, y[Y_AXIAL])
-        worst_hang = min(worst_hang, hanging_margin(tension, s[S_AL], p),
-                         imm - cfg[E_HANG_IMM] if cfg[E_HANG_IMM] > 0.0 else np.inf)
-        worst_fly = min(worst_fly, fly_over_margin(imm, cfg[E_IMM_FLOOR]))
-        worst_uav = min(worst_uav, y[Y_ZU] - y[Y_ZETA_U] - cfg[E_CLEAR_FLOOR])
+        wt, wh, wf, wu, u1_prev, u1_sum = _sample(row, cfg, wt, wh, wf, wu, u1_prev, u1_sum)
+    _finish_row(row, cfg, waves, action, obs, out, failed, wt, wh, wf, wu, u1_sum)
+
+
+@njit(cache=True)
+def _step_any(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
+              obs: np.ndarray, out: np.ndarray, mask: np.ndarray, work: np.ndarray,
+              flags: np.ndarray) -> None:
+    # the widened plant step for blocks of the elastic cable wide enough for it, else row by row
+    if cfg[E_P0 + P_CABLE_ELASTIC] > 0.5 and ws.shape[0] >= MIN_ROWS:
+        _step_block(ws, cfg, waves, actions, obs, out, mask, work, flags)
+        return
+    for b in range(ws.shape[0]):
+        if mask[b]:
+            _step_row(ws[b], cfg, waves[b], actions[b], obs[b], out[b])
+
+
+@njit(cache=True, error_model="numpy")
+def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
+                obs: np.ndarray, out: np.ndarray, mask: np.ndarray, work: np.ndarray,
+                flags: np.ndarray) -> None:
+    """One control step of the rows of ``ws`` where ``mask`` is set (actions finite).
+
+    The physics substeps go through :mod:`uavbuoy_gym.plant_batch`, all rows at a time; the
+    pitch loop, the running metrics and the constraint margins are taken row by row between
+    them (:func:`_torque_command`, :func:`_sample`, as in :func:`_step_row`). A row whose state
+    stops being finite leaves the substep loop (numerical failure)."""
+    nb = ws.shape[0]
+    p = cfg[E_P0:E_P0 + N_PLANT_PARAMS]
+    g = cfg[E_G0:E_G0 + N_PITCH_GAINS]
+    S = ws[:, W_S:W_S + N_STATE]
+    Y = ws[:, W_Y:W_Y + N_OUTPUTS]
+    nsub = int(cfg[E_NSUB])
+    # the work arrays, views of the caller's buffers (see work_buffers): currents, commands,
+    # per-row tracks (worst taut, hanging, fly-over and UAV-clearance margins, previous
+    # thrust, sum of the thrust samples), the plant's scratch, the seas transposed (read only
+    # by the widened plant step), and the active and failed flags
+    cur = work[0:nb]
+    u1c = work[nb:2 * nb]
+    u2c = work[2 * nb:3 * nb]
+    track = work[3 * nb:9 * nb].reshape((6, nb))
+    scratch = work[9 * nb:(9 + N_SCRATCH) * nb].reshape((N_SCRATCH, nb))
+    sea = work[(9 + N_SCRATCH) * nb:].reshape((waves.shape[1], waves.shape[2], nb))
+    transpose_seas(waves, sea)
+    active = flags[0:nb]
+    failed = flags[nb:2 * nb]
+    for b in range(nb):
+        cur[b] = ws[b, W_CUR]
+        active[b] = mask[b]
+        failed[b] = False
+        u1c[b] = 0.0
+        u2c[b] = 0.0
+        if mask[b]:
+            _commands(ws[b], cfg, actions[b])
+            track[0:4, b] = np.inf
+            track[4, b] = Y[b, Y_U1]
+            track[5, b] = 0.0
+    for _ in range(nsub):
+        for b in range(nb):
+            if active[b]:
+                u1c[b] = ws[b, W_CMD]
+                u2c[b] = _torque_command(ws[b], cfg, g)
+        advance_rows(S, Y, p, waves, sea, cur, u1c, u2c, active, scratch)
+        outputs_rows(S, Y, p, waves, sea, cur, active, scratch)
+        for b in range(nb):
+            if not active[b]:
+                continue
+            if not (_finite(S[b]) and _finite(Y[b])):
+                failed[b] = True
+                active[b] = False
+                continue
+            (track[0, b], track[1, b], track[2, b], track[3, b], track[4, b],
+             track[5, b]) = _sample(ws[b], cfg, track[0, b], track[1, b], track[2, b],
+                                    track[3, b], track[4, b], track[5, b])
+    for b in range(nb):
+        if mask[b]:
+            _finish_row(ws[b], cfg, waves[b], actions[b], obs[b], out[b], failed[b],
+                        track[0, b], track[1, b], track[2, b], track[3, b], track[5, b])
+
+
+@njit(cache=True, error_model="numpy")
+def _finish_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.ndarray,
+                obs: np.ndarray, out: np.ndarray, failed: bool, worst_taut: float,
+                worst_hang: float, worst_fly: float, worst_uav: float, u1_sum: float) -> None:
+    # the end of a row's control step: constraints, reward, observation and info
+    p = cfg[E_P0:E_P0 + N_PLANT_PARAMS]
+    s = row[W_S:W_S + N_STATE]
+    acc = row[W_ACC:W_ACC + N_ACC]
+    dt = p[P_DT]
+    nsub = int(cfg[E_NSUB])
     acc[A_STEPS] += 1.0
     out[:] = 0.0
     if failed:
@@ -410,8 +520,8 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray,
     m = row[W_M:W_M + N_MEAS]
     e_v = (m[M_V] - m[M_VBAR]) / cfg[E_RS_V]
     e_z = (m[M_ZU] - m[M_ZU_REF]) / cfg[E_RS_Z]
-    r_v = cfg[E_RW_V] * math.exp(-e_v * e_v)
-    r_z = cfg[E_RW_Z] * math.exp(-e_z * e_z)
+    r_v = cfg[E_RW_V] * exp(-e_v * e_v)
+    r_z = cfg[E_RW_Z] * exp(-e_z * e_z)
     r_e = -cfg[E_RW_E] * (u1_sum / nsub) / (p[P_MU] * p[P_G])
     da0 = action[0] - acc[A_PREV0]
     da1 = action[1] - acc[A_PREV1]
@@ -454,31 +564,60 @@ def first_invalid_action(actions: np.ndarray, mask: np.ndarray) -> int:
     return -1
 
 
+#: rows per block of the step: wide enough for the widened plant step, narrow enough for the
+#: block's work arrays (about 110 doubles per row) to stay in the L1 and L2 caches
+BLOCK_ROWS = 64
+
+
+def work_buffers(n_rows: int, n_components: int) -> tuple[np.ndarray, np.ndarray]:
+    """The float and flag buffers :func:`step_rows` works in, for ``n_rows`` rows of seas
+    of ``n_components`` components: allocated once by the env, not at every step."""
+    per_row = 9 + N_SCRATCH + n_components * WAVE_COLUMNS
+    return np.zeros(n_rows * per_row), np.zeros(2 * n_rows, dtype=np.bool_)
+
+
 @njit(cache=True)
 def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
-              obs: np.ndarray, out: np.ndarray, mask: np.ndarray) -> int:
+              obs: np.ndarray, out: np.ndarray, mask: np.ndarray, work: np.ndarray,
+              flags: np.ndarray) -> int:
     """One control step of the rows where ``mask`` is set, under normalised ``actions``
-    (B, 2), clipped in place.
+    (B, 2), clipped in place; ``work, flags`` from :func:`work_buffers`. The rows go in blocks
+    of :data:`BLOCK_ROWS`.
 
     Returns -1, or, without stepping anything, the first row whose action is not finite.
     """
     bad = first_invalid_action(actions, mask)
     if bad >= 0:
         return bad
-    for b in range(ws.shape[0]):
-        if mask[b]:
-            _step_row(ws[b], cfg, waves[b], actions[b], obs[b], out[b])
+    n = ws.shape[0]
+    per_row = work.shape[0] // n
+    for lo in range(0, n, BLOCK_ROWS):
+        hi = min(lo + BLOCK_ROWS, n)
+        _step_any(ws[lo:hi], cfg, waves[lo:hi], actions[lo:hi], obs[lo:hi], out[lo:hi],
+                  mask[lo:hi], work[lo * per_row:hi * per_row], flags[2 * lo:2 * hi])
     return -1
+
+
+def parallel_blocks(n_rows: int, n_threads: int) -> int:
+    """How many blocks :func:`step_rows_parallel` splits ``n_rows`` rows into: one per thread
+    at least, and none wider than :data:`BLOCK_ROWS`."""
+    return max(min(n_threads, n_rows), -(-n_rows // BLOCK_ROWS))
 
 
 @njit(cache=True, parallel=True)
 def step_rows_parallel(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
-                       obs: np.ndarray, out: np.ndarray, mask: np.ndarray) -> int:
-    """:func:`step_rows` with the rows spread over threads."""
+                       obs: np.ndarray, out: np.ndarray, mask: np.ndarray,
+                       work: np.ndarray, flags: np.ndarray, nblocks: int) -> int:
+    """:func:`step_rows` with the rows cut into ``nblocks`` blocks spread over threads
+    (:func:`parallel_blocks`)."""
     bad = first_invalid_action(actions, mask)
     if bad >= 0:
         return bad
-    for b in prange(ws.shape[0]):
-        if mask[b]:
-            _step_row(ws[b], cfg, waves[b], actions[b], obs[b], out[b])
+    n = ws.shape[0]
+    per_row = work.shape[0] // n
+    for i in prange(nblocks):
+        lo = i * n // nblocks
+        hi = (i + 1) * n // nblocks
+        _step_any(ws[lo:hi], cfg, waves[lo:hi], actions[lo:hi], obs[lo:hi], out[lo:hi],
+                  mask[lo:hi], work[lo * per_row:hi * per_row], flags[2 * lo:2 * hi])
     return -1

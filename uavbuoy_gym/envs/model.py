@@ -124,13 +124,15 @@ class EnvModel:
         return [(e.name, e.unit, e.scale, e.description) for e in self.entries]
 
     def workspace(self, n: int) -> tuple[np.ndarray, ...]:
-        """Arrays for ``n`` envs: workspace, waves, observations, outputs, actions."""
+        """Arrays for ``n`` envs: workspace, waves, observations, outputs, actions, and the
+        step's work buffers (:func:`uavbuoy_gym.envs.core.work_buffers`)."""
         return (
             np.zeros((n, core.workspace_width(self.n_seg))),
             np.zeros((n, self.scenario.n_components, 6)),
             np.zeros((n, self.n_obs)),
             np.zeros((n, core.N_OUT)),
             np.zeros((n, 2)),
+            *core.work_buffers(n, self.scenario.n_components),
         )
 
     # --- episodes ------------------------------------------------------------------------

@@ -146,7 +146,8 @@ class UAVBuoyEnv(gym.Env):
         self.action_space = model.action_space
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_dt)}
         self._cfg_vec = model.cfg_vec
-        self._ws, self._waves, self._obs, self._out, self._act = model.workspace(1)
+        (self._ws, self._waves, self._obs, self._out, self._act, self._work,
+         self._flags) = model.workspace(1)
         self._mask = np.ones(1, dtype=np.bool_)
         self._reference = load_reference_policy(cfg.residual_reference, self) if self.residual \
             else None
@@ -196,7 +197,7 @@ class UAVBuoyEnv(gym.Env):
         except (ValueError, TypeError):
             raise ValueError(f"action must be 2 numbers, got {action!r}") from None
         if core.step_rows(self._ws, self._cfg_vec, self._waves, self._act, self._obs,
-                          self._out, self._mask) >= 0:
+                          self._out, self._mask, self._work, self._flags) >= 0:
             raise ValueError(f"action contains NaN or inf: {np.asarray(action).tolist()}")
         values = self._out[0].tolist()  # Python floats: cheaper to read than array items
         terminated = values[core.O_TERMINATED] > 0.5

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numba
 import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -67,7 +68,8 @@ class UAVBuoyVectorEnv(VectorEnv):
         self.single_action_space = model.action_space
         self.observation_space = batch_space(model.observation_space, num_envs)
         self.action_space = batch_space(model.action_space, num_envs)
-        self._ws, self._waves, self._obs, self._out, self._act = model.workspace(num_envs)
+        (self._ws, self._waves, self._obs, self._out, self._act, self._work,
+         self._flags) = model.workspace(num_envs)
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
         self._autoreset = np.zeros(num_envs, dtype=np.bool_)
         self._all = np.ones(num_envs, dtype=np.bool_)
@@ -75,7 +77,9 @@ class UAVBuoyVectorEnv(VectorEnv):
         self._resetting = np.zeros(num_envs, dtype=np.bool_)
         self._episodes: list[dict[str, Any]] = []
         use_threads = num_envs >= PARALLEL_THRESHOLD if threads is None else threads
-        self._step = core.step_rows_parallel if use_threads else core.step_rows
+        # blocks of rows for numba's threads (0: one thread, no parallel region)
+        self._blocks = core.parallel_blocks(num_envs, numba.get_num_threads()) \
+            if use_threads else 0
         self._reference = None
         self._ref_state = None
         if model.residual:
@@ -160,8 +164,13 @@ class UAVBuoyVectorEnv(VectorEnv):
                              f"{np.shape(actions)}") from None
         stepping = ~self._autoreset
         resetting = self._autoreset.copy()
-        bad = self._step(self._ws, self.model.cfg_vec, self._waves, self._act, self._obs,
-                         self._out, stepping)
+        if self._blocks:
+            bad = core.step_rows_parallel(self._ws, self.model.cfg_vec, self._waves, self._act,
+                                          self._obs, self._out, stepping, self._work,
+                                          self._flags, self._blocks)
+        else:
+            bad = core.step_rows(self._ws, self.model.cfg_vec, self._waves, self._act,
+                                 self._obs, self._out, stepping, self._work, self._flags)
         if bad >= 0:
             raise ValueError(f"actions[{bad}] contains NaN or inf: {self._act[bad].tolist()}")
         self._episodes = self._start_episodes(resetting, None) if resetting.any() else []

@@ -1,0 +1,94 @@
+"""The widened plant step (uavbuoy_gym.plant_batch) against the single-state step, row by row."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import uavbuoy_gym
+from uavbuoy_gym import plant_batch
+from uavbuoy_gym.envs.core import E_P0, W_CUR, W_S, W_Y
+from uavbuoy_gym.layout import (
+    N_OUTPUTS,
+    N_PLANT_PARAMS,
+    N_STATE,
+    P_L,
+    S_XB,
+    S_XU,
+    S_XUD,
+    S_ZB,
+    S_ZU,
+    S_ZUD,
+)
+from uavbuoy_gym.plant import plant_advance, plant_outputs
+
+
+def _rows(n: int = 8, **kwargs):
+    """States, outputs and seas of ``n`` envs some way into their episodes."""
+    venv = gym.make_vec(uavbuoy_gym.ENV_ID, num_envs=n, threads=False, **kwargs)
+    venv.reset(seed=3)
+    rng = np.random.default_rng(1)
+    for _ in range(40):
+        venv.step(np.clip(rng.normal([-0.45, 0.0], [0.2, 0.3], (n, 2)), -1, 1)
+                  .astype(np.float32))
+    ws = venv.unwrapped._ws.copy()
+    waves = venv.unwrapped._waves.copy()
+    p = venv.unwrapped.model.cfg_vec[E_P0:E_P0 + N_PLANT_PARAMS].copy()
+    venv.close()
+    return ws, waves, p
+
+
+def _cross_cable(ws: np.ndarray, p: np.ndarray, b: int) -> None:
+    # put row b's UAV 0.1 mm inside r = l, moving outward at 1 m/s: its step crosses r = l
+    s = ws[b, W_S:W_S + N_STATE]
+    dx, dz = s[S_XU] - s[S_XB], s[S_ZU] - s[S_ZB]
+    r = math.hypot(dx, dz)
+    scale = (p[P_L] - 1e-4) / r
+    s[S_XU] = s[S_XB] + dx * scale
+    s[S_ZU] = s[S_ZB] + dz * scale
+    s[S_XUD] += dx / r
+    s[S_ZUD] += dz / r
+
+
+@pytest.mark.parametrize("cable", ["elastic", "rigid"])
+def test_rows_equal_the_single_state_step_bit_for_bit(cable):
+    """Ten physics steps of eight rows (one crossing r = l, one inactive) give exactly the
+    states and outputs of plant_advance and plant_outputs applied to each row alone."""
+    ws, waves, p = _rows(cable=cable)
+    n = ws.shape[0]
+    if cable == "elastic":
+        _cross_cable(ws, p, 2)
+    y0 = ws[:, W_Y:W_Y + N_OUTPUTS]
+    for b in range(n):  # outputs consistent with the edited states
+        plant_outputs(ws[b, W_S:W_S + N_STATE], p, waves[b], ws[b, W_CUR], y0[b])
+    start = ws.copy()
+    active = np.ones(n, dtype=np.bool_)
+    active[5] = False
+    u1c = np.linspace(30.0, 45.0, n)
+    u2c = np.linspace(-0.05, 0.05, n)
+    ref = ws.copy()
+    S, Y = ws[:, W_S:W_S + N_STATE], ws[:, W_Y:W_Y + N_OUTPUTS]
+    cur = np.ascontiguousarray(ws[:, W_CUR])
+    sea = np.empty((waves.shape[1], waves.shape[2], n))
+    plant_batch.transpose_seas(waves, sea)
+    scratch = np.empty((plant_batch.N_SCRATCH, n))
+    crossed = False
+    for _ in range(10):
+        before = ref[2, W_S:W_S + N_STATE].copy()
+        plant_batch.advance_rows(S, Y, p, waves, sea, cur, u1c, u2c, active, scratch)
+        plant_batch.outputs_rows(S, Y, p, waves, sea, cur, active, scratch)
+        for b in range(n):
+            if active[b]:
+                s, y = ref[b, W_S:W_S + N_STATE], ref[b, W_Y:W_Y + N_OUTPUTS]
+                plant_advance(s, p, waves[b], cur[b], u1c[b], u2c[b], y)
+                plant_outputs(s, p, waves[b], cur[b], y)
+        r0 = math.hypot(before[S_XU] - before[S_XB], before[S_ZU] - before[S_ZB])
+        after = ref[2, W_S:W_S + N_STATE]
+        r1 = math.hypot(after[S_XU] - after[S_XB], after[S_ZU] - after[S_ZB])
+        crossed |= (r0 - p[P_L]) * (r1 - p[P_L]) < 0.0
+        assert np.array_equal(ws, ref)
+    assert np.array_equal(ws[5], start[5])  # the inactive row is untouched
+    assert crossed == (cable == "elastic")  # the refined substep was exercised
