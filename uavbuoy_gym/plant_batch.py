@@ -139,7 +139,7 @@ def transpose_seas(waves: np.ndarray, sea: np.ndarray) -> None:
                 sea[n, c, b] = waves[b, n, c]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _crests(sea: np.ndarray, clearance: float, out: np.ndarray) -> None:
     # crest_height of each env's sea, in the same order of additions
     for b in range(out.shape[0]):
@@ -149,7 +149,7 @@ def _crests(sea: np.ndarray, clearance: float, out: np.ndarray) -> None:
             out[b] += abs(sea[n, WAVE_AMPLITUDE, b])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _sea_at_buoys(w: np.ndarray, xs: np.ndarray, h_mean: float, sea: np.ndarray,
                   current: np.ndarray) -> None:
     # sea_point of every env at its buoy (x = xs[0], z = xs[1]) at the times w[R_T], into
@@ -180,7 +180,7 @@ def _sea_at_buoys(w: np.ndarray, xs: np.ndarray, h_mean: float, sea: np.ndarray,
             slope[b] += dsl
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _rates(w: np.ndarray, p: np.ndarray, sea: np.ndarray, current: np.ndarray,
            k: np.ndarray) -> None:
     """Stage rates ``k`` (10, B) of the stage states ``w[R_XS]`` at the times ``w[R_T]`` under
@@ -214,7 +214,7 @@ def _rates(w: np.ndarray, p: np.ndarray, sea: np.ndarray, current: np.ndarray,
         k[9, b] = d[4]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _stage_state(x: np.ndarray, a: float, k: np.ndarray, xs: np.ndarray) -> None:
     # xs = x + a k, as plant._axpy
     for i in range(_NX):
@@ -222,7 +222,7 @@ def _stage_state(x: np.ndarray, a: float, k: np.ndarray, xs: np.ndarray) -> None
             xs[i, b] = x[i, b] + a * k[i, b]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _lag(w: np.ndarray, S: np.ndarray, u1c: np.ndarray, u2c: np.ndarray, decay: float) -> None:
     # the rotor-lag outputs u_c + (y_k - u_c) decay at a stage
     for b in range(S.shape[0]):
@@ -230,7 +230,7 @@ def _lag(w: np.ndarray, S: np.ndarray, u1c: np.ndarray, u2c: np.ndarray, decay: 
         w[R_Y2, b] = u2c[b] + (S[b, S_Y2] - u2c[b]) * decay
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _times(w: np.ndarray, S: np.ndarray, dt: float, tau: float, offset: float) -> None:
     # the stage times (t_k + tau) + offset, summed as the single-state step sums them
     for b in range(S.shape[0]):
@@ -287,17 +287,15 @@ def _elastic_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray
             for b in range(nb):
                 tt[b] = S[b, S_K] * dt + tau
             _rates(w, p, sea, current, k1)
-        # _rk4_elastic, stage by stage
-        _lag(w, S, u1c, u2c, exp(-(tau + 0.5 * h) / tm))
-        _times(w, S, dt, tau, 0.5 * h)
-        _stage_state(x, 0.5 * h, k1, xs)
-        _rates(w, p, sea, current, k2)
-        _stage_state(x, 0.5 * h, k2, xs)
-        _rates(w, p, sea, current, k3)
-        _lag(w, S, u1c, u2c, exp(-(tau + h) / tm))
-        _times(w, S, dt, tau, h)
-        _stage_state(x, h, k3, xs)
-        _rates(w, p, sea, current, k4)
+        # _rk4_elastic, stage by stage: stage i + 2 from the rates of stage i + 1, at
+        # tau + h/2, tau + h/2, tau + h (one call site, so that _rates is inlined once)
+        for i in range(3):
+            c = h if i == 2 else 0.5 * h
+            if i != 1:
+                _lag(w, S, u1c, u2c, exp(-(tau + c) / tm))
+                _times(w, S, dt, tau, c)
+            _stage_state(x, c, w[R_K1 + _NX * i:R_K2 + _NX * i], xs)
+            _rates(w, p, sea, current, w[R_K2 + _NX * i:R_K3 + _NX * i])
         wgt = h / 6.0
         for i in range(_NX):
             for b in range(nb):
