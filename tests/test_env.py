@@ -74,11 +74,14 @@ def test_sb3_check_env_no_warnings():
 def test_passive_checker_clean_under_make():
     """gymnasium.make wraps the env in the passive checker: a few steps raise no warning."""
     env = gym.make(ENV_ID)
+    env.action_space.seed(1)  # random actions can end an episode within a few steps
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         env.reset(seed=1)
-        for _ in range(5):
-            env.step(env.action_space.sample())
+        for _ in range(20):
+            _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+            if terminated or truncated:
+                env.reset()
 
 
 @pytest.mark.parametrize("mode", ["sync", "async"])
