@@ -25,10 +25,11 @@ from uavbuoy_gym.scenario import ConfigError
 
 __all__ = ["UAVBuoyVectorEnv"]
 
-#: from this many envs on, the kernel spreads the envs over numba's threads (measured on 2
-#: cores: N = 4 takes 8.5 us per env-step with threads against 13.1 serial, N = 8 5.8 against
-#: 10.7); NUMBA_NUM_THREADS=1 keeps it serial, e.g. for one training per core
-PARALLEL_THRESHOLD = 4
+#: from this many envs on, the kernel spreads blocks of envs over numba's threads (measured on
+#: 2 cores, us per env-step with threads against serial: N = 2 12.2 against 16.2, N = 4 7.9
+#: against 12.6, N = 8 6.1 against 8.0); NUMBA_NUM_THREADS=1 keeps it serial, e.g. for one
+#: training per core
+PARALLEL_THRESHOLD = 2
 
 
 #: the "_key" entries of the infos (Gymnasium's dict-of-arrays convention)
