@@ -15,6 +15,7 @@ from uavbuoy_gym.layout import (
     N_OUTPUTS,
     N_PLANT_PARAMS,
     N_STATE,
+    P_CABLE_NSUB,
     P_L,
     S_XB,
     S_XU,
@@ -53,11 +54,13 @@ def _cross_cable(ws: np.ndarray, p: np.ndarray, b: int) -> None:
     s[S_ZUD] += dz / r
 
 
-@pytest.mark.parametrize("cable", ["elastic", "rigid"])
-def test_rows_equal_the_single_state_step_bit_for_bit(cable):
+@pytest.mark.parametrize(("cable", "substeps"), [("elastic", 1), ("elastic", 3), ("rigid", 1)])
+def test_rows_equal_the_single_state_step_bit_for_bit(cable, substeps):
     """Ten physics steps of eight rows (one crossing r = l, one inactive) give exactly the
-    states and outputs of plant_advance and plant_outputs applied to each row alone."""
+    states and outputs of plant_advance and plant_outputs applied to each row alone, with one
+    RK4 substep per physics step (the default cable) and with three (a stiffer one)."""
     ws, waves, p = _rows(cable=cable)
+    p[P_CABLE_NSUB] = substeps
     n = ws.shape[0]
     if cable == "elastic":
         _cross_cable(ws, p, 2)
