@@ -76,8 +76,8 @@ def test_rows_equal_the_single_state_step_bit_for_bit(cable, substeps):
     S, Y = ws[:, W_S:W_S + N_STATE], ws[:, W_Y:W_Y + N_OUTPUTS]
     cur = np.ascontiguousarray(ws[:, W_CUR])
     sea = np.empty((waves.shape[1], waves.shape[2], n))
-    plant_batch.transpose_seas(waves, sea)
     scratch = np.empty((plant_batch.N_SCRATCH, n))
+    plant_batch.prepare_seas(waves, p, sea, scratch)
     crossed = False
     for _ in range(10):
         before = ref[2, W_S:W_S + N_STATE].copy()

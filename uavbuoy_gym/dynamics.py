@@ -78,14 +78,12 @@ def uav_drag(
     """Aerodynamic drag on the UAV (N), per axis, for a wind ``wind_x`` along x (m/s):
     F = 0.5 rho_a C_d A (w - v_u) |w - v_u| with v_u = [x_b' - l sin(a) a', z_b' + l cos(a) a'].
     Zero unless the scenario has wind (the authors' model has no UAV drag)."""
-    fx = fz = 0.0
-    if p[P_WIND_ON] > 0.5:
-        sa, ca = sincos(alpha)
-        rx = wind_x - (xbd - p[P_L] * sa * ald)
-        rz = -(zbd + p[P_L] * ca * ald)
-        fx = p[P_AERO_KX] * rx * abs(rx)
-        fz = p[P_AERO_KZ] * rz * abs(rz)
-    return fx, fz
+    if p[P_WIND_ON] < 0.5:
+        return 0.0, 0.0
+    sa, ca = sincos(alpha)
+    rx = wind_x - (xbd - p[P_L] * sa * ald)
+    rz = -(zbd + p[P_L] * ca * ald)
+    return p[P_AERO_KX] * rx * abs(rx), p[P_AERO_KZ] * rz * abs(rz)
 
 
 @njit(cache=True, inline="always")

@@ -118,27 +118,18 @@ def damping_earth(
     # straight-line loop body
     authors = p[P_FRAME_AUTHORS] > 0.5
     ittc = p[P_ITTC] > 0.5
-    heave_copy = p[P_HEAVE_COPY] > 0.5
-    cs1 = p[P_CS1]
-    cs2 = p[P_CS2]
     nu_x = select(authors, c * eta_x + s * eta_z, c * eta_x - s * eta_z)
     nu_z = select(authors, -s * eta_x + c * eta_z, s * eta_x + c * eta_z)
     # the model takes Re from earth-frame components
     re_x = select(authors, eta_x, nu_x)
     re_z = select(authors, eta_z, nu_z)
-    # skin_friction_coefficient, written out: one more inline call with ``p`` keeps numba's
-    # reference count of ``p`` inside the batched loop
-    re_scale = p[P_LB] / p[P_NU]
-    re_min = p[P_RE_MIN]
-    fx = ittc57(fmax(re_scale * abs(re_x), re_min))
-    fz = ittc57(fmax(re_scale * abs(re_z), re_min))
-    cs_x = select(ittc, fx, cs1)
-    cs_z = select(ittc, fz, cs2)
+    cs_x = select(ittc, skin_friction_coefficient(re_x, p), p[P_CS1])
+    cs_z = select(ittc, skin_friction_coefficient(re_z, p), p[P_CS2])
     half_rho = 0.5 * p[P_RHO]
     ds_x = abs(nu_x) * wetted_area * half_rho * cs_x
     ds_z = abs(nu_z) * wetted_area * half_rho * cs_z
     d_x = ds_x + p[P_B11]
-    d_z = select(heave_copy, ds_x, ds_z) + p[P_B33]
+    d_z = select(p[P_HEAVE_COPY] > 0.5, ds_x, ds_z) + p[P_B33]
     return (
         d_z * s * s + d_x * c * c,
         d_x * s * s + d_z * c * c,

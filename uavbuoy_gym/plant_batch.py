@@ -19,8 +19,9 @@ model), and blocks of fewer than :data:`MIN_ROWS` envs, take the single-state st
 
 Arrays: ``S`` (B, N_STATE) and ``Y`` (B, N_OUTPUTS) are the envs' states and outputs (views of
 the env workspace), ``waves`` (B, n, WAVE_COLUMNS) their seas and ``sea`` the same transposed to
-(n, WAVE_COLUMNS, B) by :func:`transpose_seas`; ``current`` (B,) the lumped currents; only the
-rows where ``active`` is set are advanced. ``scratch`` is a (N_SCRATCH, B) work array.
+(n, WAVE_COLUMNS, B); ``current`` (B,) the lumped currents; only the rows where ``active`` is
+set are advanced. ``scratch`` is a (N_SCRATCH, B) work array. :func:`prepare_seas` fills
+``sea`` and the seas' crest heights in ``scratch``, once for as many steps as the seas stay.
 """
 
 from __future__ import annotations
@@ -107,7 +108,7 @@ from uavbuoy_gym.sea import (
 )
 from uavbuoy_gym.wind import wind_speed
 
-__all__ = ["MIN_ROWS", "N_SCRATCH", "advance_rows", "outputs_rows", "transpose_seas"]
+__all__ = ["MIN_ROWS", "N_SCRATCH", "advance_rows", "outputs_rows", "prepare_seas", "widens"]
 
 # rows of the scratch array: the RK4 state x (10), the stage state, the four stage rates, the
 # stage's accelerations and buoy terms, and per-env times and lag outputs
@@ -130,23 +131,30 @@ N_SCRATCH = R_OUT + N_OUTPUTS
 MIN_ROWS = 4
 
 
+@njit(cache=True, inline="always")
+def widens(p: np.ndarray, n_rows: int) -> bool:
+    """Whether a block of ``n_rows`` envs takes the widened step (elastic cable, at least
+    :data:`MIN_ROWS` rows) rather than the single-state one row by row."""
+    return p[P_CABLE_ELASTIC] > 0.5 and n_rows >= MIN_ROWS
+
+
 @njit(cache=True)
-def transpose_seas(waves: np.ndarray, sea: np.ndarray) -> None:
-    """Copy ``waves`` (B, n, WAVE_COLUMNS) into ``sea`` (n, WAVE_COLUMNS, B)."""
+def prepare_seas(waves: np.ndarray, p: np.ndarray, sea: np.ndarray,
+                 scratch: np.ndarray) -> None:
+    """Copy ``waves`` (B, n, WAVE_COLUMNS) into ``sea`` (n, WAVE_COLUMNS, B), and put each
+    env's :func:`uavbuoy_gym.sea.crest_height` (with the buoy's half height, as
+    :func:`uavbuoy_gym.plant.plant_outputs` takes it) in ``scratch``, summed in the same
+    order."""
     for b in range(waves.shape[0]):
         for n in range(waves.shape[1]):
             for c in range(WAVE_COLUMNS):
                 sea[n, c, b] = waves[b, n, c]
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _crests(sea: np.ndarray, clearance: float, out: np.ndarray) -> None:
-    # crest_height of each env's sea, in the same order of additions
-    for b in range(out.shape[0]):
-        out[b] = clearance
+    crest = scratch[R_CREST]
+    for b in range(waves.shape[0]):
+        crest[b] = 0.5 * p[P_HB]
     for n in range(sea.shape[0]):
-        for b in range(out.shape[0]):
-            out[b] += abs(sea[n, WAVE_AMPLITUDE, b])
+        for b in range(waves.shape[0]):
+            crest[b] += abs(sea[n, WAVE_AMPLITUDE, b])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -254,7 +262,6 @@ def _elastic_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray
     k2 = w[R_K2:R_K2 + _NX]
     k3 = w[R_K3:R_K3 + _NX]
     k4 = w[R_K4:R_K4 + _NX]
-    tt = w[R_T]
     for b in range(nb):
         x[0, b] = S[b, S_XB]
         x[1, b] = S[b, S_ZB]
@@ -266,7 +273,6 @@ def _elastic_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray
         x[7, b] = S[b, S_ZUD]
         x[8, b] = S[b, S_TH]
         x[9, b] = S[b, S_OM]
-    _crests(sea, 0.5 * p[P_HB], w[R_CREST])
     for j in range(n):
         tau = j * h
         if j == 0:
@@ -284,8 +290,7 @@ def _elastic_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray
         else:
             xs[:] = x
             _lag(w, S, u1c, u2c, exp(-tau / tm))
-            for b in range(nb):
-                tt[b] = S[b, S_K] * dt + tau
+            _times(w, S, dt, tau, 0.0)
             _rates(w, p, sea, current, k1)
         # _rk4_elastic, stage by stage: stage i + 2 from the rates of stage i + 1, at
         # tau + h/2, tau + h/2, tau + h (one call site, so that _rates is inlined once)
@@ -345,7 +350,7 @@ def advance_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
                  active: np.ndarray, scratch: np.ndarray) -> None:
     """:func:`uavbuoy_gym.plant.plant_advance` of every active env under the commands
     ``u1c`` (N), ``u2c`` (N m); ``Y`` holds their outputs at the current state."""
-    if p[P_CABLE_ELASTIC] > 0.5 and S.shape[0] >= MIN_ROWS:
+    if widens(p, S.shape[0]):
         _elastic_rows(S, Y, p, waves, sea, current, u1c, u2c, active, scratch)
         return
     for b in range(S.shape[0]):
@@ -358,7 +363,7 @@ def outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
                  sea: np.ndarray, current: np.ndarray, active: np.ndarray,
                  scratch: np.ndarray) -> None:
     """:func:`uavbuoy_gym.plant.plant_outputs` of every active env."""
-    if p[P_CABLE_ELASTIC] > 0.5 and S.shape[0] >= MIN_ROWS:
+    if widens(p, S.shape[0]):
         _elastic_outputs_rows(S, Y, p, sea, current, active, scratch)
         return
     for b in range(S.shape[0]):
@@ -380,7 +385,6 @@ def _elastic_outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, sea: np.n
     vwz = w[R_SEA + 2]
     slope = w[R_SEA + 3]
     tt = w[R_T]
-    _crests(sea, 0.5 * p[P_HB], w[R_CREST])
     for b in range(nb):
         s = S[b]
         x[0, b] = s[S_XB]

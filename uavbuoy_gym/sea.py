@@ -171,7 +171,7 @@ def sea_component(a: float, om: float, k: float, d: float, phase: float, stokes:
     """One component's share of :func:`sea_point`: the columns ``WAVE_*`` of its row, at
     ``x`` (m), ``height`` above the mean level (m, already capped) and time ``t`` (s). Returns
     its elevation (m), its water velocity with Stokes drift (m/s) and its slope A k cos phi."""
-    s, c = sincos(phase + om * (d * t) - k * x)
+    s, c = sincos(wave_phase(om, k, d, phase, x, t))
     decay = exp(k * height)
     return a * s, stokes + d * om * a * s * decay, d * om * a * c * decay, a * k * c
 
@@ -188,6 +188,12 @@ def surface_elevation(waves: np.ndarray, x: float, t: float, mean_level: float) 
 
 
 @njit(cache=True, inline="always")
+def wave_phase(om: float, k: float, d: float, phase: float, x: float, t: float) -> float:
+    """phi = sigma + d omega t - k x of one component at ``x`` (m) and ``t`` (s) (rad)."""
+    return phase + om * (d * t) - k * x
+
+
+@njit(cache=True, inline="always")
 def surface_sine(om: float, k: float, d: float, phase: float, x: float, t: float) -> float:
     """sin phi of one component at ``x`` (m) and ``t`` (s): its elevation over its amplitude."""
-    return sincos(phase + om * (d * t) - k * x)[0]
+    return sincos(wave_phase(om, k, d, phase, x, t))[0]

@@ -74,11 +74,11 @@ from uavbuoy_gym.measurements import (
 )
 from uavbuoy_gym.plant import plant_advance, plant_outputs
 from uavbuoy_gym.plant_batch import (
-    MIN_ROWS,
     N_SCRATCH,
     advance_rows,
     outputs_rows,
-    transpose_seas,
+    prepare_seas,
+    widens,
 )
 from uavbuoy_gym.sea import WAVE_COLUMNS
 from uavbuoy_gym.setpoint import setpoint_rate, setpoint_value
@@ -337,6 +337,11 @@ def _commands(row: np.ndarray, cfg: np.ndarray, action: np.ndarray) -> None:
         row[W_CMD + 1] = a1 * rng
 
 
+# rows of _step_block's own work arrays ahead of the plant's scratch: current, the two
+# commands and six tracks
+_WORK_ROWS = 9
+
+
 @njit(cache=True, inline="always")
 def _torque_command(row: np.ndarray, cfg: np.ndarray, g: np.ndarray) -> float:
     # the torque command of a row (N m): its own in thrust_torque mode, else the pitch loop's
@@ -403,7 +408,7 @@ def _step_any(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
               obs: np.ndarray, out: np.ndarray, mask: np.ndarray, work: np.ndarray,
               flags: np.ndarray) -> None:
     # the widened plant step for blocks of the elastic cable wide enough for it, else row by row
-    if cfg[E_P0 + P_CABLE_ELASTIC] > 0.5 and ws.shape[0] >= MIN_ROWS:
+    if widens(cfg[E_P0:E_P0 + N_PLANT_PARAMS], ws.shape[0]):
         _step_block(ws, cfg, waves, actions, obs, out, mask, work, flags)
         return
     for b in range(ws.shape[0]):
@@ -434,18 +439,16 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
     cur = work[0:nb]
     u1c = work[nb:2 * nb]
     u2c = work[2 * nb:3 * nb]
-    track = work[3 * nb:9 * nb].reshape((6, nb))
-    scratch = work[9 * nb:(9 + N_SCRATCH) * nb].reshape((N_SCRATCH, nb))
-    sea = work[(9 + N_SCRATCH) * nb:].reshape((waves.shape[1], waves.shape[2], nb))
-    transpose_seas(waves, sea)
+    track = work[3 * nb:_WORK_ROWS * nb].reshape((6, nb))
+    scratch = work[_WORK_ROWS * nb:(_WORK_ROWS + N_SCRATCH) * nb].reshape((N_SCRATCH, nb))
+    sea = work[(_WORK_ROWS + N_SCRATCH) * nb:].reshape((waves.shape[1], waves.shape[2], nb))
+    prepare_seas(waves, p, sea, scratch)
     active = flags[0:nb]
     failed = flags[nb:2 * nb]
     for b in range(nb):
         cur[b] = ws[b, W_CUR]
         active[b] = mask[b]
         failed[b] = False
-        u1c[b] = 0.0
-        u2c[b] = 0.0
         if mask[b]:
             _commands(ws[b], cfg, actions[b])
             track[0:4, b] = np.inf
@@ -572,7 +575,7 @@ BLOCK_ROWS = 64
 def work_buffers(n_rows: int, n_components: int) -> tuple[np.ndarray, np.ndarray]:
     """The float and flag buffers :func:`step_rows` works in, for ``n_rows`` rows of seas
     of ``n_components`` components: allocated once by the env, not at every step."""
-    per_row = 9 + N_SCRATCH + n_components * WAVE_COLUMNS
+    per_row = _WORK_ROWS + N_SCRATCH + n_components * WAVE_COLUMNS
     return np.zeros(n_rows * per_row), np.zeros(2 * n_rows, dtype=np.bool_)
 
 

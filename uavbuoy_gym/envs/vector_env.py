@@ -32,6 +32,8 @@ __all__ = ["UAVBuoyVectorEnv"]
 PARALLEL_THRESHOLD = 2
 
 
+#: the column of each info key in the kernel's outputs
+_INFO_COLUMN = {key: core.O_COST + i for i, key in enumerate(core.INFO_KEYS)}
 #: the "_key" entries of the infos (Gymnasium's dict-of-arrays convention)
 _MASK_KEYS = tuple(f"_{key}" for key in core.INFO_KEYS)
 
@@ -189,7 +191,7 @@ class UAVBuoyVectorEnv(VectorEnv):
 
     def step_outputs(self, key: str) -> np.ndarray:
         """One ``info`` entry of the last step for every env (a copy), without the others."""
-        return self._out[:, core.O_COST + core.INFO_KEYS.index(key)].copy()
+        return self._out[:, _INFO_COLUMN[key]].copy()
 
     def termination_reasons(self, terminated: np.ndarray) -> np.ndarray:
         """``info["termination_reason"]`` of the last step: a name where ``terminated``, None
