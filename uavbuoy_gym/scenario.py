@@ -147,13 +147,16 @@ class Scenario:
         """Per-component Stokes drift (m/s)."""
         return self.packed_sea()[:, WAVE_STOKES]
 
-    def setpoint_offsets(self) -> tuple[float, float]:
+    # The methods below take the sea as packed_sea() gives it, or pack it themselves: an env
+    # packs it once per episode and hands it on.
+
+    def setpoint_offsets(self, waves: np.ndarray | None = None) -> tuple[float, float]:
         """(water velocity removed before the reference filter, velocity added after) (m/s).
 
         The model removes the current and all Stokes drift and adds back the current and the
         first component's drift only (spec 3.1) under ``setpoint_drops_second_stokes``.
         """
-        drift = self.stokes_drift()
+        drift = (self.packed_sea() if waves is None else waves)[:, WAVE_STOKES]
         removed = self.sea.current + float(drift.sum())
         if self.plant.options.setpoint_drops_second_stokes:
             added = self.sea.current + (float(drift[0]) if len(drift) else 0.0)
@@ -167,19 +170,22 @@ class Scenario:
         pack_wind(self.wind, v)
         return v
 
-    def packed_setpoint(self) -> tuple[np.ndarray, float, float]:
+    def packed_setpoint(self, waves: np.ndarray | None = None
+                        ) -> tuple[np.ndarray, float, float]:
         """The velocity reference in kernel form (:func:`uavbuoy_gym.setpoint.pack_setpoint`)."""
-        removed, added = self.setpoint_offsets()
+        waves = self.packed_sea() if waves is None else waves
+        removed, added = self.setpoint_offsets(waves)
         start = None
         if self.plant.options.setpoint_starts_at_buoy_velocity:
-            start = self.initial_buoy()[1][0]
+            start = self.initial_buoy(waves)[1][0]
         return pack_setpoint(self.setpoint, removed, added, start)
 
-    def initial_buoy(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    def initial_buoy(self, waves: np.ndarray | None = None
+                     ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """``(q0, q0_dot)``: buoy on the surface at rest relative to the water (spec 8)."""
         p = self.plant
         h = p.water.mean_level
-        waves = self.packed_sea()
+        waves = self.packed_sea() if waves is None else waves
         ic = self.initial
         # elevation, and the water velocity at the mean level (z = H, no decay) as the
         # authors' .m computes it
@@ -197,11 +203,11 @@ class Scenario:
         theta = math.atan2(drag * ca, drag * math.sin(ic.alpha) + w * ca)
         return theta, w / math.cos(theta)
 
-    def altitude_ref(self) -> float:
+    def altitude_ref(self, waves: np.ndarray | None = None) -> float:
         """UAV height reference above the mean level (m)."""
         if self.altitude_reference is not None:
             return self.altitude_reference
-        (_, z_b, al), _ = self.initial_buoy()
+        (_, z_b, al), _ = self.initial_buoy(waves)
         # the model: zu_bar = X0_b(2) + l sin(45 deg), with X0_b(2) the absolute buoy height
         return (z_b + self.plant.cable.length * math.sin(al)) - self.plant.water.mean_level
 

@@ -91,16 +91,22 @@ def stokes_drift(
 
 def pack_sea(sea: Sea, gravity: float, stokes_height: float) -> np.ndarray:
     """Float array ``(n_components, WAVE_COLUMNS)`` for the compiled kernels."""
-    out = np.zeros((len(sea.components), WAVE_COLUMNS))
-    for row, c in zip(out, sea.components, strict=True):
-        omega = c.omega
-        k = wavenumber(omega, gravity)
-        row[WAVE_AMPLITUDE] = c.amplitude
-        row[WAVE_OMEGA] = omega
-        row[WAVE_K] = k
-        row[WAVE_DIRECTION] = c.direction
-        row[WAVE_PHASE] = c.phase
-        row[WAVE_STOKES] = stokes_drift(c.amplitude, omega, k, c.direction, stokes_height)
+    comps = sea.components
+    out = np.zeros((len(comps), WAVE_COLUMNS))
+    if not comps:
+        return out
+    # column by column: an env packs a sea at every reset (the same numbers as component by
+    # component, numpy's exp giving the same on arrays as on scalars)
+    amplitude = np.array([c.amplitude for c in comps])
+    direction = np.array([c.direction for c in comps], dtype=float)
+    omega = 2.0 * math.pi / np.array([c.period for c in comps])
+    k = wavenumber(omega, gravity)
+    out[:, WAVE_AMPLITUDE] = amplitude
+    out[:, WAVE_OMEGA] = omega
+    out[:, WAVE_K] = k
+    out[:, WAVE_DIRECTION] = direction
+    out[:, WAVE_PHASE] = [c.phase for c in comps]
+    out[:, WAVE_STOKES] = stokes_drift(amplitude, omega, k, direction, stokes_height)
     return out
 
 

@@ -55,9 +55,14 @@ def pack_setpoint(
     V-bar(0) = ``initial_output`` (m/s).
     """
     start = 0.0 if initial_output is None else initial_output - added_after
-    speeds = np.asarray(profile.speeds, dtype=float)
-    jumps = np.diff(speeds, prepend=removed_before + start)
-    steps = np.column_stack([np.asarray(profile.times, dtype=float), jumps])
+    # plain floats: an env packs its setpoint at every reset, and numpy's calls cost more
+    # than these few subtractions
+    previous = removed_before + start
+    steps = np.empty((len(profile.speeds), 2))
+    for i, (t, v) in enumerate(zip(profile.times, profile.speeds, strict=True)):
+        steps[i, 0] = t
+        steps[i, 1] = float(v) - previous
+        previous = float(v)
     return steps, float(added_after + start), float(profile.filter_time_constant)
 
 

@@ -15,7 +15,7 @@ from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import EnvConfig, resolve_scenario
 from uavbuoy_gym.envs.observation import observation_entries
 from uavbuoy_gym.feasibility import feasible_speed_range
-from uavbuoy_gym.layout import N_STATE
+from uavbuoy_gym.layout import N_PLANT_PARAMS, N_STATE
 from uavbuoy_gym.plant import initial_state, settle_cable
 from uavbuoy_gym.scenario import ConfigError, Scenario
 from uavbuoy_gym.sea import Sea, WaveComponent
@@ -56,6 +56,9 @@ class EnvModel:
         self.cfg_vec = self._pack_config()
         self.cfg_vec[core.E_NSEG] = self.n_seg
         self.random_speed_range = self._random_speed_range()
+        # what every episode starts from, whatever it draws: packed once here, not per reset
+        self._plant_vec = self.cfg_vec[core.E_P0:core.E_P0 + N_PLANT_PARAMS]
+        self._pitch_thrust = self.scenario.initial_pitch_and_thrust()
 
     def _random_speed_range(self) -> tuple[float, float]:
         """``random_setpoint.speed_range`` cut to the speeds the sea state allows with the
@@ -220,22 +223,24 @@ class EnvModel:
 
     def write_row(self, row: np.ndarray, waves: np.ndarray, sc: Scenario) -> None:
         """Initial state, setpoint, current and waves of episode ``sc`` into one row."""
-        q0, qd0 = sc.initial_buoy()
-        theta0, thrust0 = sc.initial_pitch_and_thrust()
-        row[:] = 0.0
+        # sc is this model's scenario with another sea and setpoint (episode_scenario): the
+        # plant, wind and initial pitch are the model's
         waves[:] = sc.packed_sea()
+        q0, qd0 = sc.initial_buoy(waves)
+        theta0, thrust0 = self._pitch_thrust
+        row[:] = 0.0
         state = row[core.W_S:core.W_S + N_STATE]
         state[:] = initial_state(sc.plant, q0, qd0, theta0, sc.initial.omega_u, thrust0)
         if sc.plant.options.cable == "elastic":
-            settle_cable(state, sc.packed_plant(), waves, sc.sea.current)
-        steps, offset, _ = sc.packed_setpoint()
+            settle_cable(state, self._plant_vec, waves, sc.sea.current)
+        steps, offset, _ = sc.packed_setpoint(waves)
         sp = np.zeros((self.n_seg, 2))
         sp[:, 0] = np.inf
         sp[: len(steps)] = steps
         row[core.W_SP:] = sp.ravel()
         row[core.W_SPOFF] = offset
         row[core.W_CUR] = sc.sea.current
-        row[core.W_ZREF] = sc.altitude_ref()
+        row[core.W_ZREF] = sc.altitude_ref(waves)
 
     @staticmethod
     def episode_info(sc: Scenario) -> dict[str, Any]:

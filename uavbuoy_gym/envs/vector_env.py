@@ -95,15 +95,17 @@ class UAVBuoyVectorEnv(VectorEnv):
         return self
 
     # --- episodes ---------------------------------------------------------------------------
-    def _start_episodes(self, rows: np.ndarray, options: dict[str, Any] | None
-                        ) -> list[dict[str, Any]]:
+    def _start_episodes(self, rows: np.ndarray, options: dict[str, Any] | None,
+                        infos: bool = True) -> list[dict[str, Any]]:
+        # infos=False: what the episodes drew is not reported (same-step autoreset adapters)
         episodes = []
         for i in np.flatnonzero(rows):
             if self._rngs[i] is None:
                 self._rngs[i], _ = seeding.np_random()
             sc = self.model.episode_scenario(self._rngs[i], options or {})
             self.model.write_row(self._ws[i], self._waves[i], sc)
-            episodes.append(self.model.episode_info(sc))
+            if infos:
+                episodes.append(self.model.episode_info(sc))
         core.reset_rows(self._ws, self.model.cfg_vec, self._waves, self._obs, self._out, rows)
         if self._reference is not None:
             self._ref_state[rows] = 0.0
@@ -208,7 +210,7 @@ class UAVBuoyVectorEnv(VectorEnv):
         returns the observations of all envs."""
         rows = np.asarray(rows, dtype=np.bool_)
         if rows.any():
-            self._start_episodes(rows, None)
+            self._start_episodes(rows, None, infos=False)
             if self._reference is not None:
                 self._update_reference(rows)
             self._autoreset[rows] = False
