@@ -19,16 +19,21 @@ from numba import njit
 
 from agents.controllers.fsvc import N_FSVC_STATE, FSVCGains, fsvc_law
 from agents.controllers.pid import N_PID_STATE, PIDGains, pid_law
-from uavbuoy_gym.envs.observation import measurement_from_observation
+from uavbuoy_gym.envs.observation import fill_measurements, measurement_columns
+from uavbuoy_gym.measurements import N_MEAS
 from uavbuoy_gym.params import PlantParams
 
 __all__ = ["FSVCPolicy", "PIDPolicy", "ReferencePolicy"]
 
 
 @njit(cache=False)  # a dispatcher argument: see uavbuoy_gym.simulation._run
-def _batch_law(law, meas, gains, states, out):
-    for b in range(meas.shape[0]):
-        law(meas[b], gains, states[b], out[b])
+def _batch_law(law, obs, scales, columns, gains, states, out):
+    # the measurements and the law of every row in one compiled call: the residual env asks
+    # for its reference commands at every step
+    meas = np.zeros(N_MEAS)
+    for b in range(obs.shape[0]):
+        fill_measurements(obs[b], scales, columns, meas)
+        law(meas, gains, states[b], out[b])
 
 
 class ReferencePolicy:
@@ -53,7 +58,8 @@ class ReferencePolicy:
         self.control_dt = control_dt
         self._packed = self.gains.pack(plant, control_dt)
         self._index = dict(observation_index)
-        self._scales = np.asarray(observation_scales, dtype=np.float64)
+        self._scales = np.ascontiguousarray(observation_scales, dtype=np.float64)
+        self._columns = measurement_columns(self._index)
         self._thrust_range = thrust_range
         self._pitch_range = pitch_range
         self._state: np.ndarray | None = None
@@ -85,10 +91,9 @@ class ReferencePolicy:
 
     def commands(self, observation: np.ndarray, state: np.ndarray) -> np.ndarray:
         """Physical commands ``(batch, 2)`` = (u_1c in N, theta_c in rad); updates ``state``."""
-        obs = np.atleast_2d(np.asarray(observation, dtype=np.float64))
-        meas = measurement_from_observation(obs, self._index, self._scales)
+        obs = np.ascontiguousarray(np.atleast_2d(observation), dtype=np.float64)
         out = np.zeros((obs.shape[0], 8))
-        _batch_law(type(self).law, meas, self._packed, state, out)
+        _batch_law(type(self).law, obs, self._scales, self._columns, self._packed, state, out)
         return out[:, :2]
 
     def command(self, observation: np.ndarray) -> tuple[float, float]:

@@ -4,12 +4,14 @@ training speed with the native env against ``SubprocVecEnv``.
 Both sides are measured in the same run, alternately, and the ratio is what to read.
 
     python benchmarks/bench_vector_env.py [--sizes 1 64 1024 8192] [--ppo-steps 20000]
+        [--ppo-envs 8 64] [--ppo-settings light configs/train/ppo_direct.yaml]
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -47,12 +49,33 @@ def vector_table(sizes: list[int], seconds: float) -> list[tuple[int, float, flo
     return rows
 
 
-def ppo_steps_per_s(kind: str, n_envs: int, steps: int) -> tuple[float, float]:
-    """PPO training steps per second with the given vec env kind (one torch thread), and the
-    share of the training wall-clock spent inside the vec env's step."""
+#: PPO's settings for the training-speed rows: ``light`` is a cheap learner (short rollouts,
+#: five epochs on batches of 256), which gives the env its largest share; a path is a training
+#: config of ``uavbuoy train`` (its hyperparameters, normalisation and env options)
+LIGHT = "light"
+
+
+def _ppo_setting(setting: str) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any] | None]:
+    """(PPO keywords, env options, VecNormalize keywords or None) of a setting."""
+    if setting == LIGHT:
+        return {"policy": "MlpPolicy", "n_steps": 256, "batch_size": 256, "n_epochs": 5}, {}, None
+    from agents.training import load_config
+
+    cfg = load_config(setting)
+    if cfg.algo != "ppo":
+        raise SystemExit(f"--ppo-settings: {setting} trains {cfg.algo}, not ppo")
+    hyper = {"policy": cfg.policy, **cfg.hyperparams}
+    return hyper, dict(cfg.env_kwargs), (cfg.normalize_kwargs if cfg.normalize else None)
+
+
+def ppo_steps_per_s(kind: str, n_envs: int, steps: int, setting: str = LIGHT
+                    ) -> tuple[float, float]:
+    """PPO training steps per second with the given vec env kind (one torch thread) and PPO
+    ``setting``, and the share of the training wall-clock spent inside the vec env's step
+    (under ``VecNormalize``, which is the learner's side)."""
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecEnvWrapper
+    from stable_baselines3.common.vec_env import VecEnvWrapper, VecNormalize
 
     from agents.vec_env import make_sb3_vec_env
 
@@ -69,15 +92,19 @@ def ppo_steps_per_s(kind: str, n_envs: int, steps: int) -> tuple[float, float]:
             return out
 
     torch.set_num_threads(1)
-    venv = Timed(make_sb3_vec_env(kind, n_envs, seed=0))
-    model = PPO("MlpPolicy", venv, n_steps=256, batch_size=256, n_epochs=5, seed=0, verbose=0)
-    model.learn(n_envs * 256)  # warm-up: compilation, first rollout
+    hyper, env_kwargs, normalize = _ppo_setting(setting)
+    venv = Timed(make_sb3_vec_env(kind, n_envs, seed=0, env_kwargs=env_kwargs))
+    if normalize is not None:
+        venv = VecNormalize(venv, **normalize)
+    model = PPO(env=venv, seed=0, verbose=0, **hyper)
+    model.learn(n_envs * model.n_steps)  # warm-up: compilation, first rollout
     Timed.spent = 0.0
     t0 = time.perf_counter()
-    model.learn(steps, reset_num_timesteps=False)
+    model.learn(max(steps, 2 * n_envs * model.n_steps), reset_num_timesteps=False)
     dt = time.perf_counter() - t0
+    done = model.num_timesteps - n_envs * model.n_steps
     venv.close()
-    return steps / dt, Timed.spent / dt
+    return done / dt, Timed.spent / dt
 
 
 def main() -> None:
@@ -86,7 +113,12 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 8192])
     parser.add_argument("--seconds", type=float, default=2.0)
     parser.add_argument("--ppo-steps", type=int, default=20000)
-    parser.add_argument("--ppo-envs", type=int, default=8)
+    parser.add_argument("--ppo-envs", type=int, nargs="+", default=[8, 64],
+                        help="n_envs of the PPO rows; SubprocVecEnv runs the first only (one "
+                             "process per env)")
+    parser.add_argument("--ppo-settings", nargs="+",
+                        default=[LIGHT, "configs/train/ppo_direct.yaml"],
+                        help=f"{LIGHT!r} or training configs (PPO) whose settings to train with")
     args = parser.parse_args()
     for key, value in machine_description().items():
         print(f"{key}: {value}")
@@ -96,13 +128,21 @@ def main() -> None:
     for n, a, b in vector_table(args.sizes, args.seconds):
         ratio = a / b if b == b else float("nan")
         print(f"| {n} | {a:,.0f} | {a * substeps:,.0f} | {b:,.0f} | {ratio:.1f} |")
-    if args.ppo_steps > 0:
-        native, share = ppo_steps_per_s("native", args.ppo_envs, args.ppo_steps)
-        subproc, sub_share = ppo_steps_per_s("subproc", args.ppo_envs, args.ppo_steps)
-        print(f"\nPPO ({args.ppo_envs} envs, 1 torch thread): native {native:,.0f} steps/s, "
-              f"SubprocVecEnv {subproc:,.0f} steps/s, ratio {native / subproc:.2f}")
-        print(f"share of PPO wall-clock inside the env's step: native {share:.1%}, "
-              f"SubprocVecEnv {sub_share:.1%} (target for the native env: at most 5 %)")
+    if args.ppo_steps <= 0:
+        return
+    print("\nPPO, one torch thread; env share: the part of the training wall-clock inside the "
+          "env's step (target for the native env: at most 5 %)\n\n"
+          "| PPO setting | n_envs | native steps/s | env share | SubprocVecEnv steps/s | "
+          "env share | native / Subproc |\n|---|---|---|---|---|---|---|")
+    for setting in args.ppo_settings:
+        for i, n in enumerate(args.ppo_envs):
+            native, share = ppo_steps_per_s("native", n, args.ppo_steps, setting)
+            if i == 0:
+                sub, sub_share = ppo_steps_per_s("subproc", n, args.ppo_steps, setting)
+                rest = f"{sub:,.0f} | {sub_share:.1%} | {native / sub:.2f}"
+            else:
+                rest = "- | - | -"
+            print(f"| {setting} | {n} | {native:,.0f} | {share:.1%} | {rest} |", flush=True)
 
 
 if __name__ == "__main__":

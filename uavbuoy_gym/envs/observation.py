@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from uavbuoy_gym.measurements import (
     M_AL,
@@ -40,7 +41,13 @@ from uavbuoy_gym.measurements import (
     N_MEAS,
 )
 
-__all__ = ["ObservationEntry", "measurement_from_observation", "observation_entries"]
+__all__ = [
+    "ObservationEntry",
+    "fill_measurements",
+    "measurement_columns",
+    "measurement_from_observation",
+    "observation_entries",
+]
 
 
 @dataclass(frozen=True)
@@ -117,15 +124,44 @@ def observation_entries(
             + (_CABLE if cable else ()))
 
 
+def measurement_columns(index: dict[str, int]) -> np.ndarray:
+    """For :func:`fill_measurements`: the observation column behind each measurement
+    (``N_MEAS`` entries, -1 where it is rebuilt from several), then the columns of e_V and
+    e_z, for the name -> index map ``index``."""
+    cols = np.full(N_MEAS + 2, -1, dtype=np.int64)
+    for name, mi in _DIRECT.items():
+        cols[mi] = index[name]
+    cols[N_MEAS] = index["e_V"]
+    cols[N_MEAS + 1] = index["e_z"]
+    return cols
+
+
+@njit(cache=True)
+def fill_measurements(obs: np.ndarray, scales: np.ndarray, columns: np.ndarray,
+                      m: np.ndarray) -> None:
+    """The measurement vector ``m`` (``N_MEAS``, SI units) that a reference policy reads,
+    from one observation ``obs`` (float64) with its ``scales`` and
+    :func:`measurement_columns`."""
+    m[:] = 0.0
+    for mi in range(N_MEAS):
+        c = columns[mi]
+        if c >= 0:
+            m[mi] = obs[c] * scales[c]
+    cv = columns[N_MEAS]
+    cz = columns[N_MEAS + 1]
+    m[M_V] = obs[cv] * scales[cv] + m[M_VBAR]
+    m[M_ZU] = obs[cz] * scales[cz] + m[M_ZU_REF]
+
+
 def measurement_from_observation(
     obs: np.ndarray, index: dict[str, int], scales: np.ndarray
 ) -> np.ndarray:
     """Rebuild the measurement vectors (``(batch, N_MEAS)``, SI units) that a reference policy
     reads, from observations ``(batch, n_obs)`` with the name -> index map ``index``."""
-    raw = np.asarray(obs, dtype=np.float64) * scales
+    raw = np.ascontiguousarray(np.atleast_2d(obs), dtype=np.float64)
+    scales = np.ascontiguousarray(scales, dtype=np.float64)
+    columns = measurement_columns(index)
     m = np.zeros((raw.shape[0], N_MEAS))
-    for name, mi in _DIRECT.items():
-        m[:, mi] = raw[:, index[name]]
-    m[:, M_V] = raw[:, index["e_V"]] + m[:, M_VBAR]
-    m[:, M_ZU] = raw[:, index["e_z"]] + m[:, M_ZU_REF]
+    for b in range(raw.shape[0]):
+        fill_measurements(raw[b], scales, columns, m[b])
     return m

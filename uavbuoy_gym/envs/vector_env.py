@@ -114,12 +114,16 @@ class UAVBuoyVectorEnv(VectorEnv):
     def _update_reference(self, rows: np.ndarray) -> None:
         """Reference commands of the envs in ``rows`` for their next step, shown in the
         observation (an env whose episode just ended keeps its last ones, as the single env)."""
-        idx = np.flatnonzero(rows)
-        if len(idx) == 0:
-            return
-        state = self._ref_state[idx]
-        cmd = self._reference.commands(self._obs[idx], state)
-        self._ref_state[idx] = state
+        if rows.all():
+            idx = slice(None)  # the usual step: views, not copies of every env's rows
+            cmd = self._reference.commands(self._obs, self._ref_state)
+        else:
+            idx = np.flatnonzero(rows)
+            if len(idx) == 0:
+                return
+            state = self._ref_state[idx]
+            cmd = self._reference.commands(self._obs[idx], state)
+            self._ref_state[idx] = state
         lo, hi = self.config.thrust_range
         self._ws[idx, core.W_REF] = cmd[:, 0]
         self._ws[idx, core.W_REF + 1] = cmd[:, 1]
