@@ -171,8 +171,11 @@ class UAVBuoyVectorEnv(VectorEnv):
         except (ValueError, TypeError):
             raise ValueError(f"actions must have shape ({self.num_envs}, 2), got "
                              f"{np.shape(actions)}") from None
-        stepping = ~self._autoreset
-        resetting = self._autoreset.copy()
+        resetting = self._autoreset
+        # envs whose episode ended last step start a new one instead of stepping (NEXT_STEP
+        # autoreset); same-step adapters restart them themselves, so usually none is pending
+        pending = bool(resetting.any())
+        stepping = ~resetting if pending else self._all
         if self._blocks:
             bad = core.step_rows_parallel(self._ws, self.model.cfg_vec, self._waves, self._act,
                                           self._obs, self._out, stepping, self._work,
@@ -182,17 +185,22 @@ class UAVBuoyVectorEnv(VectorEnv):
                                  self._obs, self._out, stepping, self._work, self._flags)
         if bad >= 0:
             raise ValueError(f"actions[{bad}] contains NaN or inf: {self._act[bad].tolist()}")
-        self._episodes = self._start_episodes(resetting, None) if resetting.any() else []
-        self._resetting = resetting
         terminated = self._out[:, core.O_TERMINATED] > 0.5
         truncated = self._out[:, core.O_TRUNCATED] > 0.5
-        terminated[resetting] = False
-        truncated[resetting] = False
         rewards = self._out[:, core.O_REWARD].copy()
-        rewards[resetting] = 0.0
+        if pending:
+            resetting = resetting.copy()
+            self._episodes = self._start_episodes(resetting, None)
+            terminated[resetting] = False
+            truncated[resetting] = False
+            rewards[resetting] = 0.0
+        else:
+            self._episodes = []
+        self._resetting = resetting
+        done = terminated | truncated
         if self._reference is not None:
-            self._update_reference(~(terminated | truncated))
-        self._autoreset = terminated | truncated
+            self._update_reference(~done)
+        self._autoreset = done
         return self._obs.copy(), rewards, terminated, truncated
 
     def step_outputs(self, key: str) -> np.ndarray:
