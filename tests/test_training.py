@@ -544,3 +544,19 @@ def test_native_vec_env_trains_with_evaluation(tmp_path):
     evals = np.load(out / "evaluations.npz")
     assert list(evals["timesteps"]) == [256, 512]
     assert json.loads((out / "meta.json").read_text())["n_timesteps"] == 512
+
+
+def test_agent_trained_on_the_cable_observation_evaluates_with_it(tmp_path):
+    """observe_cable shapes the observation (32 entries): evaluation builds the agent's env
+    with it, instead of refusing the agent for a space it did not choose."""
+    from agents.evaluation import EvalSpec, evaluate
+
+    cfg = _smoke_dict("ppo")
+    cfg[ENV_ID]["env_kwargs"]["observe_cable"] = True
+    path = tmp_path / "cable.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    out = training.run(path, tmp_path / "run", progress_bar=False)
+    assert json.loads((out / "meta.json").read_text())["observation_space"]["shape"] == [32]
+    rows, _ = evaluate(EvalSpec(policies=[str(out)], scenarios=["icra2021_c1:fixed"], seeds=[0],
+                                env_kwargs={"episode_duration": 1.0}))
+    assert rows[0]["duration_s"] == pytest.approx(1.0)
