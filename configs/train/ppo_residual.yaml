@@ -1,9 +1,13 @@
 # PPO on the residual action: a correction (+-30 N thrust, +-0.7 rad pitch) added to the
-# FSVC reference controller's commands, case C2 of the paper with random wave phases, trained
-# on 15 s episodes (the first seconds, where the FSVC lets the slack-capable cable go slack,
-# come four times as often as in 60 s episodes) with twice the default effort weight (so
-# that it tracks better than the FSVC at no more energy). Observation: 32 entries. The shipped
-# agents/pretrained/ppo_residual was trained with
+# FSVC reference controller's commands. Trained on the irregular JONSWAP sea with C2's height
+# and period (irregular_c2, new phases every episode) under random piecewise setpoints (3-6 m/s,
+# segments of 5-10 s, so that every 15 s episode has a start-up and one or two speed steps),
+# with twice the default effort weight (so that it tracks better than the FSVC at no more
+# energy), the constraint-margin term (tension below 20 N is penalised) and episodes that end
+# once the tension falls below 3 N (a margin above the slack limit the evaluation counts). The
+# observation adds the cable's own force and stretch (observe_cable: 34 entries), which tell a
+# slack cable that the tension at the UAV (the cable's weight) hides. The held-out evaluation
+# is C2 with random phases. The shipped agents/pretrained/ppo_residual was trained with
 #   uavbuoy train configs/train/ppo_residual.yaml
 #
 # rl-baselines3-zoo hyperparameter format: the block under the env id is what
@@ -38,10 +42,14 @@ uavbuoy/UAVBuoy-v0:
   ent_coef: 0.0
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-2.0)"
   env_kwargs:
-    scenario: icra2021_c2
+    scenario: irregular_c2
     action_mode: residual
     residual_thrust_range: 30.0
     residual_pitch_range: 0.7
-    reward: {velocity_scale: 0.1, effort: 0.1}
+    reward: {velocity_scale: 0.1, effort: 0.1, margin: 2.0, tension_band: 20.0}
+    termination: {tension_floor: 3.0}
+    observe_cable: true
+    setpoint: random
+    random_setpoint: {speed_range: [3.0, 6.0], segment_duration_range: [5.0, 10.0]}
     episode_duration: 15.0       # s; max_episode_steps must match (15 s at 50 Hz)
     max_episode_steps: 750
