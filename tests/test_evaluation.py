@@ -71,7 +71,7 @@ def test_shipped_agent_folder(name):
         assert (folder / f).is_file(), f
 
 
-@pytest.mark.parametrize(("name", "e_v"), [("ppo_direct", 14.257), ("ppo_residual", 2.325)])
+@pytest.mark.parametrize(("name", "e_v"), [("ppo_direct", 14.257), ("ppo_residual", 1.143)])
 def test_evaluate_shipped_agents(name, e_v, tmp_path):
     """The shipped agents over the first 4 s of C1 (the start-up, where the errors are largest;
     the FSVC gives 9.67 cm/s there): their mean |e_V| pinned, no violation."""

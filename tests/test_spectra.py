@@ -11,7 +11,7 @@ from pydantic import ValidationError
 from scipy.signal import welch
 from scipy.special import gamma as gamma_function
 
-from uavbuoy_gym.sea import WAVE_AMPLITUDE, WAVE_STOKES, pack_sea, surface_elevation
+from uavbuoy_gym.sea import WAVE_AMPLITUDE, WAVE_STOKES, Sea, pack_sea, surface_elevation
 from uavbuoy_gym.sea_states import SEA_STATES, fully_developed_tp, preset
 from uavbuoy_gym.spectra import (
     IrregularSea,
@@ -328,3 +328,20 @@ def test_bad_preset_override_names_the_field():
         preset(3, gamma=0.5)
     with pytest.raises(ValidationError, match="wave_height"):
         preset(3, wave_height=1.0)
+
+
+def test_pack_sea_columns_are_each_components_numbers():
+    """pack_sea fills its columns at once (an env packs a sea at every reset): each row is
+    exactly what the component's own formulas give, omega = 2 pi / T, k = omega^2 / g and
+    the Stokes drift d A^2 omega k exp(2 k z)."""
+    sea = synthesize(IrregularSea("jonswap", 1.5, 5.7, gamma=3.3, direction=-1),
+                     np.random.default_rng(3))
+    g, height = 9.81, 0.0625
+    packed = pack_sea(sea, g, height)
+    assert packed.shape == (32, 6)
+    for row, c in zip(packed, sea.components, strict=True):
+        omega = 2.0 * math.pi / c.period
+        k = omega * omega / g
+        assert tuple(row) == (c.amplitude, omega, k, c.direction, c.phase,
+                              c.direction * c.amplitude**2 * omega * k * np.exp(2.0 * k * height))
+    assert pack_sea(Sea(), g, height).shape == (0, 6)

@@ -429,7 +429,7 @@ def test_off_policy_configs_pinned(algo):
     assert training.load_config(path).hyperparams["policy_kwargs"]["net_arch"] == [64, 64]
 
 
-@pytest.mark.parametrize("name, n_obs", [("ppo_direct", 30), ("ppo_residual", 32),
+@pytest.mark.parametrize("name, n_obs", [("ppo_direct", 30), ("ppo_residual", 34),
                                          ("sac_direct", 30), ("td3_direct", 30),
                                          ("smoke_ppo", 30), ("smoke_sac", 30),
                                          ("smoke_td3", 30)])

@@ -1,5 +1,5 @@
 # resolved by uavbuoy train from configs/train/ppo_residual.yaml; runs as it is with
-# uavbuoy train agents/pretrained/ppo_residual/config.yaml
+# uavbuoy train runs/ppo_residual_clean/config.yaml
 algo: ppo
 seed: 0
 checkpoint_freq: 100000
@@ -27,12 +27,25 @@ uavbuoy/UAVBuoy-v0:
   ent_coef: 0.0
   policy_kwargs: dict(net_arch=[64, 64], log_std_init=-2.0)
   env_kwargs:
-    scenario: icra2021_c2
+    scenario: irregular_c2
     action_mode: residual
     residual_thrust_range: 30.0
     residual_pitch_range: 0.7
     reward:
       velocity_scale: 0.1
       effort: 0.1
+      margin: 2.0
+      tension_band: 20.0
+    termination:
+      tension_floor: 3.0
+    observe_cable: true
+    setpoint: random
+    random_setpoint:
+      speed_range:
+      - 3.0
+      - 6.0
+      segment_duration_range:
+      - 5.0
+      - 10.0
     episode_duration: 15.0
     max_episode_steps: 750
