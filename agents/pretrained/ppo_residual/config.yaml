@@ -1,5 +1,5 @@
 # resolved by uavbuoy train from configs/train/ppo_residual.yaml; runs as it is with
-# uavbuoy train runs/ppo_residual_clean/config.yaml
+# uavbuoy train runs/ppo_residual_final/config.yaml
 algo: ppo
 seed: 0
 checkpoint_freq: 100000
