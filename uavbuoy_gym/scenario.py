@@ -147,8 +147,9 @@ class Scenario:
         """Per-component Stokes drift (m/s)."""
         return self.packed_sea()[:, WAVE_STOKES]
 
-    # The methods below take the sea as packed_sea() gives it, or pack it themselves: an env
-    # packs it once per episode and hands it on.
+    # The methods below take the sea as packed_sea() gives it and the buoy's start as
+    # initial_buoy() gives it, or compute them themselves: an env computes both once per
+    # episode and hands them on.
 
     def setpoint_offsets(self, waves: np.ndarray | None = None) -> tuple[float, float]:
         """(water velocity removed before the reference filter, velocity added after) (m/s).
@@ -170,14 +171,14 @@ class Scenario:
         pack_wind(self.wind, v)
         return v
 
-    def packed_setpoint(self, waves: np.ndarray | None = None
+    def packed_setpoint(self, waves: np.ndarray | None = None, buoy: tuple | None = None
                         ) -> tuple[np.ndarray, float, float]:
         """The velocity reference in kernel form (:func:`uavbuoy_gym.setpoint.pack_setpoint`)."""
         waves = self.packed_sea() if waves is None else waves
         removed, added = self.setpoint_offsets(waves)
         start = None
         if self.plant.options.setpoint_starts_at_buoy_velocity:
-            start = self.initial_buoy(waves)[1][0]
+            start = (self.initial_buoy(waves) if buoy is None else buoy)[1][0]
         return pack_setpoint(self.setpoint, removed, added, start)
 
     def initial_buoy(self, waves: np.ndarray | None = None
@@ -203,11 +204,11 @@ class Scenario:
         theta = math.atan2(drag * ca, drag * math.sin(ic.alpha) + w * ca)
         return theta, w / math.cos(theta)
 
-    def altitude_ref(self, waves: np.ndarray | None = None) -> float:
+    def altitude_ref(self, buoy: tuple | None = None) -> float:
         """UAV height reference above the mean level (m)."""
         if self.altitude_reference is not None:
             return self.altitude_reference
-        (_, z_b, al), _ = self.initial_buoy(waves)
+        (_, z_b, al), _ = self.initial_buoy() if buoy is None else buoy
         # the model: zu_bar = X0_b(2) + l sin(45 deg), with X0_b(2) the absolute buoy height
         return (z_b + self.plant.cable.length * math.sin(al)) - self.plant.water.mean_level
 

@@ -226,21 +226,22 @@ class EnvModel:
         # sc is this model's scenario with another sea and setpoint (episode_scenario): the
         # plant, wind and initial pitch are the model's
         waves[:] = sc.packed_sea()
-        q0, qd0 = sc.initial_buoy(waves)
+        buoy = sc.initial_buoy(waves)
+        q0, qd0 = buoy
         theta0, thrust0 = self._pitch_thrust
         row[:] = 0.0
         state = row[core.W_S:core.W_S + N_STATE]
         state[:] = initial_state(sc.plant, q0, qd0, theta0, sc.initial.omega_u, thrust0)
         if sc.plant.options.cable == "elastic":
             settle_cable(state, self._plant_vec, waves, sc.sea.current)
-        steps, offset, _ = sc.packed_setpoint(waves)
+        steps, offset, _ = sc.packed_setpoint(waves, buoy)
         sp = np.zeros((self.n_seg, 2))
         sp[:, 0] = np.inf
         sp[: len(steps)] = steps
         row[core.W_SP:] = sp.ravel()
         row[core.W_SPOFF] = offset
         row[core.W_CUR] = sc.sea.current
-        row[core.W_ZREF] = sc.altitude_ref(waves)
+        row[core.W_ZREF] = sc.altitude_ref(buoy)
 
     @staticmethod
     def episode_info(sc: Scenario) -> dict[str, Any]:
