@@ -25,6 +25,7 @@ __all__ = [
     "EnvConfig",
     "RandomSetpoint",
     "RewardWeights",
+    "TensionGuard",
     "TerminationConfig",
     "make_config",
     "resolve_scenario",
@@ -93,6 +94,27 @@ class RandomSetpoint:
 
 
 @dataclass(frozen=True, config=STRICT)
+class TensionGuard:
+    """A safety layer on the commands the env applies while the cable is close to slack (off
+    by default; modes with a pitch command: ``thrust_pitch`` and ``residual``).
+
+    While the tension at the UAV is below ``tension`` (T_g), the pitch command is bounded from
+    below by a floor linear in T, from -``backward_pitch`` at T_g to +``forward_pitch`` at
+    T = 0, and the thrust command by what holds the UAV and the cable up at that pitch,
+    ((m_u + m_c) g - k_z e_z - d_z zdot_u) / cos(theta). It acts on the command after the
+    residual mode's sum; the action the agent sent is what the observation's previous action and
+    the action-rate reward see. ``info["guard_active"]`` says whether it changed a command in
+    the step, ``info["n_guard_steps"]`` in how many steps of the episode."""
+
+    enabled: bool = False
+    tension: Positive = 5.0  # T_g: the guard acts below this tension at the UAV (N)
+    backward_pitch: NonNegative = 0.2  # pitch floor at T = T_g is -this (rad)
+    forward_pitch: NonNegative = 0.2  # pitch floor at T = 0 (rad), forward
+    altitude_gain: NonNegative = 2.0  # k_z of the thrust floor (N/m)
+    altitude_damping: NonNegative = 1.0  # d_z of the thrust floor (N s/m)
+
+
+@dataclass(frozen=True, config=STRICT)
 class EnvConfig:
     """Every option of the env (keywords of ``gymnasium.make``)."""
 
@@ -120,8 +142,23 @@ class EnvConfig:
     observe_cable: bool = False
     reward: RewardWeights = RewardWeights()
     termination: TerminationConfig = TerminationConfig()
+    tension_guard: TensionGuard = TensionGuard()
     success_max_velocity_error: Positive = 0.25  # is_success needs mean |e_V| below this (m/s)
     render_mode: Literal["rgb_array", "human"] | None = None
+
+    @model_validator(mode="after")
+    def _guard_fits(self) -> EnvConfig:
+        g = self.tension_guard
+        if not g.enabled:
+            return self
+        if self.action_mode == "thrust_torque":
+            raise ValueError("tension_guard: needs a pitch command; action_mode 'thrust_torque' "
+                             "has none (allowed: 'thrust_pitch', 'residual')")
+        for name in ("backward_pitch", "forward_pitch"):
+            if getattr(g, name) > self.pitch_range:
+                raise ValueError(f"tension_guard.{name}: {getattr(g, name)} rad is beyond "
+                                 f"pitch_range {self.pitch_range} rad")
+        return self
 
 
 def _fields(cls: type) -> list[str]:

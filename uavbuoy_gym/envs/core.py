@@ -104,8 +104,10 @@ W_ACC = W_M + N_MEAS
     A_PREV1,
     A_STEPS,  # control steps taken (-)
     A_MAX_T,  # maximum tension (N)
-) = range(14)
-N_ACC = 14
+    A_GUARDED,  # 1 if the tension guard changed a command in the last step (-)
+    A_N_GUARD,  # control steps in which it did (-)
+) = range(16)
+N_ACC = 16
 W_CUR = W_ACC + N_ACC  # lumped current (m/s)
 W_ZREF = W_CUR + 1  # UAV height reference above the mean level (m)
 W_SPOFF = W_ZREF + 1  # setpoint offset (m/s)
@@ -125,8 +127,11 @@ def workspace_width(n_segments: int) -> int:
     E_TERM_HANG, E_IMM_FLOOR, E_TERM_FLY, E_CLEAR_FLOOR, E_TERM_UAV, E_RW_V, E_RS_V, E_RW_Z,
     E_RS_Z, E_RW_E, E_RW_DA, E_RW_M, E_R_TBAND, E_R_IBAND, E_R_PENALTY, E_DURATION,
     E_U1_LO, E_U1_HI, E_PITCH_RANGE, E_TORQUE_RANGE, E_RES_THRUST, E_RES_PITCH, E_OBS_CABLE,
-) = range(32)
-E_P0 = 32  # plant parameter vector
+    # the tension guard (EnvConfig.tension_guard): on, T_g (N), backward and forward pitch
+    # (rad), k_z (N/m), d_z (N s/m), the weight it holds up (N)
+    E_GUARD_ON, E_GUARD_T, E_GUARD_BACK, E_GUARD_FWD, E_GUARD_KZ, E_GUARD_DZ, E_GUARD_W,
+) = range(39)
+E_P0 = 39  # plant parameter vector
 MODE_THRUST_PITCH, MODE_THRUST_TORQUE, MODE_RESIDUAL = range(3)
 E_G0 = E_P0 + N_PLANT_PARAMS  # pitch-loop gains
 E_PV0 = E_G0 + N_PITCH_GAINS  # preview horizons, then the observation scales
@@ -138,9 +143,9 @@ E_PV0 = E_G0 + N_PITCH_GAINS  # preview horizons, then the observation scales
     # physical quantities and running metrics for ``info``
     O_T, O_V, O_VBAR, O_EV, O_ZU, O_EZ, O_TENSION, O_IMM, O_ALPHA, O_THETA, O_U1, O_U2,
     O_MEAN_EV, O_MEAN_EZ, O_IMPULSE, O_MIN_T, O_MIN_IMM, O_N_SLACK, O_N_HANG, O_N_FLY, O_N_UAV,
-    O_CABLE_FORCE, O_CABLE_STRETCH, O_CABLE_SLACK,
-) = range(38)
-N_OUT = 38
+    O_CABLE_FORCE, O_CABLE_STRETCH, O_CABLE_SLACK, O_GUARD, O_N_GUARD,
+) = range(40)
+N_OUT = 40
 #: ``info`` keys of the entries from O_COST on, in order
 INFO_KEYS = (
     "cost", "cost_slack_cable", "cost_buoy_hanging", "cost_fly_over", "cost_uav_water_contact",
@@ -148,7 +153,7 @@ INFO_KEYS = (
     "t", "V", "V_bar", "e_V", "z_u", "e_z", "tension", "immersion", "alpha", "theta_u", "u1",
     "u2", "mean_abs_eV_cm_s", "mean_abs_ez_cm", "thrust_impulse_Ns", "min_tension",
     "min_immersion", "n_slack_cable", "n_buoy_hanging", "n_fly_over", "n_uav_water_contact",
-    "cable_force", "cable_stretch", "cable_slack",
+    "cable_force", "cable_stretch", "cable_slack", "guard_active", "n_guard_steps",
 )
 
 REASONS = ("", "slack_cable", "buoy_hanging", "fly_over", "uav_water_contact",
@@ -290,6 +295,8 @@ def _fill_info(row: np.ndarray, cfg: np.ndarray, out: np.ndarray) -> None:
     out[O_CABLE_FORCE] = y[Y_AXIAL]
     out[O_CABLE_STRETCH] = y[Y_DIST] - cfg[E_P0 + P_L]
     out[O_CABLE_SLACK] = y[Y_AXIAL] <= 0.0
+    out[O_GUARD] = acc[A_GUARDED]
+    out[O_N_GUARD] = acc[A_N_GUARD]
 
 
 @njit(cache=True)
@@ -335,6 +342,42 @@ def _commands(row: np.ndarray, cfg: np.ndarray, action: np.ndarray) -> None:
         row[W_CMD] = lo + (a0 + 1.0) * 0.5 * (hi - lo)
         rng = cfg[E_TORQUE_RANGE] if mode == MODE_THRUST_TORQUE else cfg[E_PITCH_RANGE]
         row[W_CMD + 1] = a1 * rng
+    if cfg[E_GUARD_ON] > 0.5:
+        changed = _guard(row, cfg)
+        acc = row[W_ACC:W_ACC + N_ACC]
+        acc[A_GUARDED] = changed
+        acc[A_N_GUARD] += changed
+
+
+@njit(cache=True, inline="always")
+def _guard(row: np.ndarray, cfg: np.ndarray) -> float:
+    """The tension guard on the row's thrust and pitch commands (``EnvConfig.tension_guard``):
+    1.0 if it changed one, else 0.0.
+
+    Below T_g at the UAV (the tension the observation shows) the pitch command is bounded from
+    below by a floor linear in T, from -backward pitch at T_g to +forward pitch at T = 0: a UAV
+    that keeps pitching back while the cable slackens runs onto the buoy (the irregular-sea
+    failures of the residual agent and the FSVC). The thrust is bounded from below by what
+    holds the UAV and the cable up at that pitch with an altitude correction,
+    (W - k_z e_z - d_z zdot_u) / cos(theta), within the thrust range."""
+    m = row[W_M:W_M + N_MEAS]
+    t_g = cfg[E_GUARD_T]
+    tension = m[M_TENSION]
+    if not tension < t_g:
+        return 0.0
+    s = max(tension, 0.0) / t_g
+    floor = -cfg[E_GUARD_BACK] * s + cfg[E_GUARD_FWD] * (1.0 - s)
+    changed = 0.0
+    if row[W_CMD + 1] < floor:
+        row[W_CMD + 1] = floor
+        changed = 1.0
+    lift = (cfg[E_GUARD_W] - cfg[E_GUARD_KZ] * (m[M_ZU] - m[M_ZU_REF])
+            - cfg[E_GUARD_DZ] * m[M_ZUD]) / math.cos(row[W_CMD + 1])
+    lift = min(lift, cfg[E_U1_HI])
+    if row[W_CMD] < lift:
+        row[W_CMD] = lift
+        changed = 1.0
+    return changed
 
 
 # rows of _step_block's own work arrays ahead of the plant's scratch: current, the two

@@ -117,6 +117,12 @@ class EnvModel:
         head[core.E_R_TBAND], head[core.E_R_IBAND] = r.tension_band, r.immersion_band
         head[core.E_R_PENALTY] = r.termination_penalty
         head[core.E_DURATION] = self.episode_duration
+        guard = cfg.tension_guard
+        head[core.E_GUARD_ON] = guard.enabled
+        head[core.E_GUARD_T] = guard.tension
+        head[core.E_GUARD_BACK], head[core.E_GUARD_FWD] = guard.backward_pitch, guard.forward_pitch
+        head[core.E_GUARD_KZ], head[core.E_GUARD_DZ] = guard.altitude_gain, guard.altitude_damping
+        head[core.E_GUARD_W] = (plant.uav.mass + plant.cable.mass) * plant.water.gravity
         pitch = PitchLoopGains().pack(plant.uav.inertia, plant.options.dt)
         scales = self.observation_scales
         return np.concatenate([head, self.scenario.packed_plant(), pitch,
