@@ -50,7 +50,8 @@ REFERENCE_POLICIES = {"fsvc": FSVCPolicy, "pid": PIDPolicy}
 #: env options an agent brings from its training (they shape its observation and action)
 AGENT_ENV_KEYS = ("action_mode", "residual_reference", "residual_thrust_range",
                   "residual_pitch_range", "thrust_range", "pitch_range", "torque_range",
-                  "preview_horizons", "observation_clip", "observe_cable", "control_frequency")
+                  "preview_horizons", "observation_clip", "observe_cable", "control_frequency",
+                  "tension_guard")
 EPISODE_COLUMNS = (
     "policy", "scenario", "seed", "phases", "mean_abs_eV_cm_s", "mean_abs_ez_cm", "energy_kJ",
     "min_tension_N", "min_immersion", "n_violations", "n_slack_cable", "n_buoy_hanging",

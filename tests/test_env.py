@@ -14,8 +14,11 @@ import uavbuoy_gym
 from agents.controllers import closed_loop
 from agents.controllers.fsvc import FSVCGains
 from agents.policies import FSVCPolicy, PIDPolicy
+from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import make_config, resolve_scenario
+from uavbuoy_gym.envs.observation import measurement_from_observation
 from uavbuoy_gym.layout import S_ZBD
+from uavbuoy_gym.measurements import M_TENSION, M_ZU, M_ZU_REF, M_ZUD
 from uavbuoy_gym.scenario import ConfigError
 
 ENV_ID = uavbuoy_gym.ENV_ID
@@ -330,3 +333,94 @@ def test_irregular_sea_episodes_replay_and_differ():
     assert np.array_equal(obs, replay)
     with pytest.raises(ValueError, match="31 components given, this env has 32"):
         env.reset(options={"components": info["sea_components"][:31]})
+
+
+GUARD = {"enabled": True, "tension": 10.0, "backward_pitch": 0.2, "forward_pitch": 0.15,
+         "altitude_gain": 2.0, "altitude_damping": 1.0}
+
+
+@pytest.mark.parametrize("mode", ["thrust_pitch", "residual"])
+def test_tension_guard_floors(mode):
+    """Below T_g the applied pitch is at least the floor linear in T (-0.2 rad at T_g,
+    +0.15 at 0) and the thrust at least ((m_u + m_c) g - k_z e_z - d_z zdot_u) / cos(theta),
+    from the measurements the observation shows; above the floors the commands are the
+    action's (in residual mode: the reference's plus the correction). The observation's
+    previous action stays the agent's."""
+    env = gym.make(ENV_ID, action_mode=mode, random_phases=False,
+                   tension_guard={**GUARD, "tension": 1000.0}, termination=NO_TERMINATION)
+    u = env.unwrapped
+    cfg = u.config
+    ix, sc = u.observation_index, u.observation_scales
+    plant = u.scenario.plant
+    weight = (plant.uav.mass + plant.cable.mass) * plant.water.gravity
+    lo, hi = cfg.thrust_range
+    obs, info = env.reset(seed=0)
+    counts = [0, 0]
+    for k in range(100):
+        m = measurement_from_observation(obs[None], ix, sc)[0]
+        t = m[M_TENSION]
+        assert 0.0 < t < 1000.0
+        floor = -0.2 * t / 1000.0 + 0.15 * (1.0 - t / 1000.0)
+        a = np.array([-1.0, -1.0] if k % 2 == 0 else [1.0, 1.0])
+        if mode == "residual":
+            r0 = lo + (obs[ix["ref_action_0"]] + 1.0) * 0.5 * (hi - lo)
+            r1 = obs[ix["ref_action_1"]] * cfg.pitch_range
+            c0 = min(max(r0 + cfg.residual_thrust_range * a[0], lo), hi)
+            c1 = min(max(r1 + cfg.residual_pitch_range * a[1], -cfg.pitch_range),
+                     cfg.pitch_range)
+        else:
+            c0, c1 = lo + (a[0] + 1.0) * 0.5 * (hi - lo), a[1] * cfg.pitch_range
+        theta = max(c1, floor)
+        lift = min((weight - 2.0 * (m[M_ZU] - m[M_ZU_REF]) - 1.0 * m[M_ZUD]) / np.cos(theta), hi)
+        want = (max(c0, lift), theta)
+        obs, _, _, _, info = env.step(a.astype(np.float32))
+        got = (u._ws[0, core.W_CMD], u._ws[0, core.W_CMD + 1])
+        assert got == (pytest.approx(want[0], rel=1e-12), pytest.approx(want[1], abs=1e-12))
+        changed = want != (c0, c1)
+        assert info["guard_active"] == float(changed)
+        counts[k % 2] += changed
+        assert obs[ix["prev_action_0"]] == a[0] and obs[ix["prev_action_1"]] == a[1]
+    # full back is guarded every time; full forward with full thrust never
+    assert counts[0] == 50 and info["n_guard_steps"] == sum(counts)
+    if mode == "thrust_pitch":
+        assert counts[1] == 0
+
+
+def test_tension_guard_off_and_above_threshold_changes_nothing():
+    """Off, or on with the cable well taut (the paper's C1 under the FSVC stays above 4 N, so
+    a 1 N threshold never acts), the episode is bit for bit the unguarded one."""
+    runs = []
+    for guard in ({}, {"enabled": True, "tension": 1.0}):
+        env = gym.make(ENV_ID, scenario="icra2021_c1", random_phases=False, tension_guard=guard,
+                       episode_duration=10.0, max_episode_steps=500)
+        infos, rewards, *_ = _run(env, FSVCPolicy.for_env(env))
+        runs.append((rewards, [i["tension"] for i in infos]))
+        assert infos[-1]["n_guard_steps"] == 0.0
+    assert np.array_equal(runs[0][0], runs[1][0]) and runs[0][1] == runs[1][1]
+
+
+def test_tension_guard_keeps_the_fsvc_taut_on_irregular_seed_14():
+    """Seed 14 of the irregular C2 sea: the FSVC alone lets the cable go slack after the 30 s
+    step-down (measured: 20 control steps with a violation); with the 10 N guard it does not."""
+    counts = []
+    for guard in ({}, GUARD):
+        env = gym.make(ENV_ID, scenario="irregular_c2", termination=NO_TERMINATION,
+                       tension_guard=guard, episode_duration=40.0, max_episode_steps=2000)
+        infos, *_ = _run(env, FSVCPolicy.for_env(env), seed=14)
+        last = infos[-1]
+        counts.append(sum(last[k] for k in ("n_slack_cable", "n_buoy_hanging", "n_fly_over",
+                                            "n_uav_water_contact")))
+    assert counts[0] > 0 and counts[1] == 0, counts
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"action_mode": "thrust_torque", "tension_guard": {"enabled": True}},
+     "tension_guard: needs a pitch command"),
+    ({"tension_guard": {"enabled": True, "forward_pitch": 1.0}},
+     "tension_guard.forward_pitch: 1.0 rad is beyond pitch_range"),
+    ({"tension_guard": {"enabled": True, "tension": -1.0}}, "tension_guard.tension"),
+    ({"tension_guard": {"tenson": 5.0}}, "tension_guard.tenson: unknown key"),
+])
+def test_tension_guard_bad_options(kwargs, message):
+    with pytest.raises(ConfigError, match=message):
+        gym.make(ENV_ID, **kwargs)

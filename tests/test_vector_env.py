@@ -30,6 +30,9 @@ def _assert_same_step(r1, r2, k):
     ({"setpoint": "random"}, 10), ({"action_mode": "residual"}, 2),
     ({"setpoint": "random", "observe_cable": True, "cable": "elastic"}, 10),
     ({"cable": "rigid"}, 10),
+    # the guard keeps random corrections from ending episodes: 4 s ones end by the time limit
+    ({"action_mode": "residual", "tension_guard": {"enabled": True, "tension": 20.0},
+      "episode_duration": 4.0, "max_episode_steps": 200}, 24),
 ])
 def test_batched_equals_sync_vector_env_across_autoresets(kwargs, min_ends):
     """Observations, rewards, terminations, truncations and every info array are identical to
@@ -44,14 +47,16 @@ def test_batched_equals_sync_vector_env_across_autoresets(kwargs, min_ends):
     o2, i2 = sync.reset(seed=10)
     assert np.array_equal(o1, o2) and set(i1) == set(i2)
     rng = np.random.default_rng(0)
-    ends = 0
+    ends = guarded = 0
     for k in range(700):
         a = np.clip(rng.normal([-0.45, 0.0], [0.2, 0.3], (n, 2)), -1, 1).astype(np.float32)
         r1 = native.step(a)
         r2 = sync.step(a)
         _assert_same_step(r1, r2, k)
         ends += int((r1[2] | r1[3]).sum())
+        guarded += int(r1[4]["guard_active"].sum())
     assert ends >= min_ends  # random actions end episodes: autoreset is exercised
+    assert (guarded > 0) == ("tension_guard" in kwargs)
 
 
 def test_vector_metadata_spaces_and_seeding():

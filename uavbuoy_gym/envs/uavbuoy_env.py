@@ -117,6 +117,16 @@ class UAVBuoyEnv(gym.Env):
     `cable_slack` (1.0 or 0.0); with `terminate_on_slack=False` a slack cable is a cost, not an
     end.
 
+    ## Safety layer
+
+    `tension_guard={"enabled": True, ...}` (off by default; `thrust_pitch` and `residual`
+    modes) bounds the applied commands from below while the tension at the UAV is below
+    `tension` (5 N): the pitch by a floor linear in T from -`backward_pitch` (0.2 rad) at the
+    threshold to +`forward_pitch` (0.2 rad) at T = 0, the thrust by what holds the UAV and the
+    cable up at that pitch, ((m_u + m_c) g - k_z e_z - d_z zdot_u) / cos(theta).
+    `info["guard_active"]` (1.0 or 0.0) and `info["n_guard_steps"]` say when it acted. The
+    action the agent sent stays what the observation and the action-rate reward see.
+
     ## Arguments
 
     Every field of `uavbuoy_gym.envs.config.EnvConfig` is a keyword of `gymnasium.make`, and
@@ -124,9 +134,9 @@ class UAVBuoyEnv(gym.Env):
     `configs/scenarios` or a YAML path; default `icra2021_c2`), `profile` (`default` or
     `icra2021`), `cable` (`rigid` or `elastic`; default the profile's), `control_frequency`
     (50 Hz), `episode_duration` (60 s), `action_mode`, `setpoint`, `random_phases`, `reward`,
-    `termination`, `render_mode`. When changing `episode_duration` or `control_frequency`,
-    pass the matching `max_episode_steps` to `gymnasium.make` (or -1): the registered one is
-    3000.
+    `termination`, `tension_guard`, `render_mode`. When changing `episode_duration` or
+    `control_frequency`, pass the matching `max_episode_steps` to `gymnasium.make` (or -1): the
+    registered one is 3000.
 
     ## Version History
 
