@@ -1,13 +1,16 @@
 # PPO on the residual action: a correction (+-30 N thrust, +-0.7 rad pitch) added to the
-# FSVC reference controller's commands. Trained on the irregular JONSWAP sea with C2's height
-# and period (irregular_c2, new phases every episode) under random piecewise setpoints (3-6 m/s,
-# segments of 5-10 s, so that every 15 s episode has a start-up and one or two speed steps),
-# with twice the default effort weight (so that it tracks better than the FSVC at no more
-# energy), the constraint-margin term (tension below 20 N is penalised) and episodes that end
-# once the tension falls below 3 N (a margin above the slack limit the evaluation counts). The
-# observation adds the cable's own force and stretch (observe_cable: 34 entries), which tell a
-# slack cable that the tension at the UAV (the cable's weight) hides. The held-out evaluation
-# is C2 with random phases. The shipped agents/pretrained/ppo_residual was trained with
+# FSVC reference controller's commands, under the env's tension guard (tension_guard, 10 N:
+# below that tension at the UAV the applied pitch may not lean back past a floor that rises to
+# forward as the cable slackens, and the thrust holds the UAV and the cable up). Trained on the
+# irregular JONSWAP sea with C2's height and period (irregular_c2, new phases every episode)
+# under random piecewise setpoints (3-6 m/s, segments of 5-10 s, so that every 15 s episode
+# has a start-up and one or two speed steps), with four times the default effort weight (so
+# that it tracks better than the FSVC at less energy), the constraint-margin term (tension
+# below 20 N is penalised) and episodes that end once the tension falls below 3 N (a margin
+# above the slack limit the evaluation counts). The observation adds the cable's own force and
+# stretch (observe_cable: 34 entries), which tell a slack cable that the tension at the UAV
+# (the cable's weight) hides. The held-out evaluation is C2 with random phases. The shipped
+# agents/pretrained/ppo_residual was trained with
 #   uavbuoy train configs/train/ppo_residual.yaml
 #
 # rl-baselines3-zoo hyperparameter format: the block under the env id is what
@@ -46,9 +49,10 @@ uavbuoy/UAVBuoy-v0:
     action_mode: residual
     residual_thrust_range: 30.0
     residual_pitch_range: 0.7
-    reward: {velocity_scale: 0.1, effort: 0.1, margin: 2.0, tension_band: 20.0}
+    reward: {velocity_scale: 0.1, effort: 0.2, margin: 2.0, tension_band: 20.0}
     termination: {tension_floor: 3.0}
     observe_cable: true
+    tension_guard: {enabled: true, tension: 10.0}
     setpoint: random
     random_setpoint: {speed_range: [3.0, 6.0], segment_duration_range: [5.0, 10.0]}
     episode_duration: 15.0       # s; max_episode_steps must match (15 s at 50 Hz)
