@@ -55,7 +55,8 @@ AGENT_ENV_KEYS = ("action_mode", "residual_reference", "residual_thrust_range",
 EPISODE_COLUMNS = (
     "policy", "scenario", "seed", "phases", "mean_abs_eV_cm_s", "mean_abs_ez_cm", "energy_kJ",
     "min_tension_N", "min_immersion", "n_violations", "n_slack_cable", "n_buoy_hanging",
-    "n_fly_over", "n_uav_water_contact", "termination_reason", "success", "return",
+    "n_fly_over", "n_uav_water_contact", "n_guard_steps", "termination_reason", "success",
+    "return",
     "duration_s", "feasible", "v_min", "v_max",
 )
 NO_TERMINATION = {"terminate_on_slack": False, "terminate_on_hanging": False,
@@ -184,6 +185,7 @@ def _episode(env: gym.Env, policy: Any, seed: int, record: bool) -> tuple[dict[s
         "n_buoy_hanging": int(info["n_buoy_hanging"]),
         "n_fly_over": int(info["n_fly_over"]),
         "n_uav_water_contact": int(info["n_uav_water_contact"]),
+        "n_guard_steps": int(info["n_guard_steps"]),  # steps the tension guard changed
         "termination_reason": info["termination_reason"] or ("time_limit" if trunc else ""),
         "success": bool(info.get("is_success", False)),
         "return": total,

@@ -1,5 +1,5 @@
 # resolved by uavbuoy train from configs/train/ppo_residual.yaml; runs as it is with
-# uavbuoy train runs/ppo_residual_final/config.yaml
+# uavbuoy train /work/exp6/r_ship/config.yaml
 algo: ppo
 seed: 0
 checkpoint_freq: 100000
@@ -33,12 +33,15 @@ uavbuoy/UAVBuoy-v0:
     residual_pitch_range: 0.7
     reward:
       velocity_scale: 0.1
-      effort: 0.1
+      effort: 0.2
       margin: 2.0
       tension_band: 20.0
     termination:
       tension_floor: 3.0
     observe_cable: true
+    tension_guard:
+      enabled: true
+      tension: 10.0
     setpoint: random
     random_setpoint:
       speed_range:
