@@ -4,6 +4,7 @@ writes Table II and the figures."""
 from __future__ import annotations
 
 import csv
+import re
 from pathlib import Path
 
 import numpy as np
@@ -88,6 +89,12 @@ def test_simulate_unknown_controller_is_a_usage_error(tmp_path, capsys):
     assert not (tmp_path / "x.csv").exists()
 
 
+#: the PID's slack time in the default profile's C2 (s), and what CPUs may move it by (s): see
+#: _check_table
+SLACK_TIME_S = 7.47
+SLACK_TIME_TOL_S = 0.02
+
+
 def _check_table(path):
     rows = list(csv.DictReader(path.open()))
     assert list(rows[0]) == ["profile", "case", "controller", "metric", "ours", "paper"]
@@ -95,7 +102,12 @@ def _check_table(path):
     assert len(rows) == 96
     keys = {(r["profile"], r["case"], r["controller"], r["metric"]): r for r in rows}
     assert len(keys) == 96
-    assert float(keys[("default", "C2", "pid", "slack_time_s")]["ours"]) == pytest.approx(7.47)
+    # the PID's slack episode is chaotic: 1-ulp nudges of the sea's amplitudes or Stokes drift
+    # move it over 7.464-7.474 s. CPUs differ by that much (7.470 on an Intel Xeon, 7.468 on
+    # an AMD EPYC): numpy's float64 exp and sin take AVX-512 kernels where the CPU has them,
+    # which need not round as the C library does (on the AVX2 EPYC they agree with it)
+    assert float(keys[("default", "C2", "pid", "slack_time_s")]["ours"]) == pytest.approx(
+        SLACK_TIME_S, abs=SLACK_TIME_TOL_S)
     c1_fsvc = keys[("icra2021", "C1", "fsvc", "mean_abs_eV_cm_s")]
     assert float(c1_fsvc["ours"]) == pytest.approx(1.25324, abs=1e-5)
     assert float(c1_fsvc["paper"]) == 1.3
@@ -119,8 +131,10 @@ def test_reproduce_without_figures(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "Table II, `icra2021` profile" in printed and "Table II, `default` profile" in printed
     assert "| C1 | 19.96 [20.0] | 1.25 [1.3] | 16.55 [16.1] | 1.77 [1.8] |" in printed
-    assert "| time the cable carries no tension (s) | 0.348 (T < 0) | 7.470 (slack, in 14 " \
-        "phases) |" in printed
+    slack = re.search(r"\| time the cable carries no tension \(s\) \| 0\.348 \(T < 0\) \| "
+                      r"(\d+\.\d+) \(slack, in 14 phases\) \|", printed)
+    assert slack, printed
+    assert float(slack.group(1)) == pytest.approx(SLACK_TIME_S, abs=SLACK_TIME_TOL_S)
     _check_table(tmp_path / "table2.csv")
     assert not list(tmp_path.glob("*.png"))
 
