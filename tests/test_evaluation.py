@@ -71,23 +71,23 @@ def test_shipped_agent_folder(name):
         assert (folder / f).is_file(), f
 
 
-@pytest.mark.parametrize(("name", "e_v", "tol", "guarded"), [
-    ("ppo_direct", 14.25, 0.25, False), ("ppo_residual", 2.707, 1e-3, True)])
-def test_evaluate_shipped_agents(name, e_v, tol, guarded, tmp_path):
+@pytest.mark.parametrize(("name", "e_v", "guarded"), [("ppo_direct", 6.492, False),
+                                                      ("ppo_residual", 2.707, True)])
+def test_evaluate_shipped_agents(name, e_v, guarded, tmp_path):
     """The shipped agents over the first 4 s of C1 (the start-up, where the errors are largest;
     the FSVC gives 9.67 cm/s there): their mean |e_V| pinned, no violation. The residual agent
     runs under the tension guard it was trained with, which acts in the start-up's tension dip
     (below 10 N in the first second).
 
-    The direct agent's start-up is chaotic: scaling its actions by 1 + k 6e-8 (float32's
-    rounding, k = -2 ... 4) moves its error over 14.16-14.31 cm/s, and torch's CPU kernels
-    (matrix products, tanh) take other code paths on other CPUs (14.257 on an Intel Xeon,
-    14.243 on an AMD EPYC). The residual agent's moves by 1e-4 under the same nudges."""
+    Other CPUs round torch's kernels (matrix products, tanh) otherwise: scaling either
+    agent's actions by 1 + k 6e-8 (float32's rounding, k = -2 ... 4) moves these errors by
+    1e-4 at most. (The direct agent shipped before this one was chaotic there, 14.16-14.31
+    cm/s under the same nudges.)"""
     assert name in SHIPPED
     rows, _ = evaluate(EvalSpec(policies=[name], scenarios=["icra2021_c1:fixed"], seeds=[0],
                                 env_kwargs=SHORT))
     assert rows[0]["policy"] == name and rows[0]["duration_s"] == pytest.approx(4.0)
-    assert rows[0]["mean_abs_eV_cm_s"] == pytest.approx(e_v, abs=tol)
+    assert rows[0]["mean_abs_eV_cm_s"] == pytest.approx(e_v, abs=1e-3)
     assert rows[0]["n_violations"] == 0
     assert (rows[0]["n_guard_steps"] > 0) == guarded
 

@@ -1,5 +1,5 @@
 # resolved by uavbuoy train from configs/train/ppo_residual.yaml; runs as it is with
-# uavbuoy train /work/exp6/r_ship/config.yaml
+# uavbuoy train agents/pretrained/ppo_residual/config.yaml
 algo: ppo
 seed: 0
 checkpoint_freq: 100000
