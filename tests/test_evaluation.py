@@ -80,8 +80,9 @@ def test_evaluate_shipped_agents(name, e_v, guarded, tmp_path):
     (below 10 N in the first second).
 
     Other CPUs round torch's kernels (matrix products, tanh) otherwise: scaling either
-    agent's actions by 1 + k 6e-8 (float32's rounding, k = -2 ... 4) moves these errors by
-    1e-4 at most. (The direct agent shipped before this one was chaotic there, 14.16-14.31
+    agent's actions by 1 + k 6e-8 (float32's rounding, k = -2 ... 4), or by independent
+    factors within 1 +- 2.4e-7 at every step (six draws), moves these errors by 1e-4 at
+    most. (The direct agent shipped before this one was chaotic there, 14.16-14.31
     cm/s under the same nudges.)"""
     assert name in SHIPPED
     rows, _ = evaluate(EvalSpec(policies=[name], scenarios=["icra2021_c1:fixed"], seeds=[0],
