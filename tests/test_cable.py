@@ -160,7 +160,11 @@ def test_slack_report_numbers(get_scenario):
 
     The snaps make the elastic run sensitive: a change of the step's arithmetic at the rounding
     level (1e-16) was measured to move the slack time by 6 ms and the largest snap by 0.07 %,
-    so those two are pinned to a few times that; the rigid numbers agree to 1e-11.
+    so those two are pinned to a few times that; the rigid numbers agree to 1e-11. 1-ulp
+    nudges of the sea's amplitudes or Stokes drift move the slack time over 7.464-7.474 s, and
+    CPUs differ by as much (7.470 s on an Intel Xeon, 7.468 s on an AMD EPYC): with AVX-512
+    numpy's float64 exp and sin need not round as the C library does (on the AVX2 EPYC they
+    agree with it).
     """
     from agents.slack_report import slack_metrics, slack_study
 

@@ -89,8 +89,8 @@ def test_simulate_unknown_controller_is_a_usage_error(tmp_path, capsys):
     assert not (tmp_path / "x.csv").exists()
 
 
-#: the PID's slack time in the default profile's C2 (s), and what CPUs may move it by (s): see
-#: _check_table
+#: the PID's slack time in the default profile's C2 (s) and its tolerance (s), as
+#: tests/test_cable.py::test_slack_report_numbers pins it and says why (a chaotic episode)
 SLACK_TIME_S = 7.47
 SLACK_TIME_TOL_S = 0.02
 
@@ -102,10 +102,6 @@ def _check_table(path):
     assert len(rows) == 96
     keys = {(r["profile"], r["case"], r["controller"], r["metric"]): r for r in rows}
     assert len(keys) == 96
-    # the PID's slack episode is chaotic: 1-ulp nudges of the sea's amplitudes or Stokes drift
-    # move it over 7.464-7.474 s. CPUs differ by that much (7.470 on an Intel Xeon, 7.468 on
-    # an AMD EPYC): numpy's float64 exp and sin take AVX-512 kernels where the CPU has them,
-    # which need not round as the C library does (on the AVX2 EPYC they agree with it)
     assert float(keys[("default", "C2", "pid", "slack_time_s")]["ours"]) == pytest.approx(
         SLACK_TIME_S, abs=SLACK_TIME_TOL_S)
     c1_fsvc = keys[("icra2021", "C1", "fsvc", "mean_abs_eV_cm_s")]
