@@ -75,14 +75,13 @@ def test_rows_equal_the_single_state_step_bit_for_bit(cable, substeps):
     ref = ws.copy()
     S, Y = ws[:, W_S:W_S + N_STATE], ws[:, W_Y:W_Y + N_OUTPUTS]
     cur = np.ascontiguousarray(ws[:, W_CUR])
-    sea = np.empty((waves.shape[1], waves.shape[2], n))
-    scratch = np.empty((plant_batch.N_SCRATCH, n))
-    plant_batch.prepare_seas(waves, p, sea, scratch)
+    scratch = np.empty(plant_batch.scratch_size(waves.shape[1]))
+    plant_batch.prepare_seas(waves, p, scratch)
     crossed = False
     for _ in range(10):
         before = ref[2, W_S:W_S + N_STATE].copy()
-        plant_batch.advance_rows(S, Y, p, waves, sea, cur, u1c, u2c, active, scratch)
-        plant_batch.outputs_rows(S, Y, p, waves, sea, cur, active, scratch)
+        plant_batch.advance_rows(S, Y, p, waves, cur, u1c, u2c, active, scratch)
+        plant_batch.outputs_rows(S, Y, p, waves, cur, active, scratch)
         for b in range(n):
             if active[b]:
                 s, y = ref[b, W_S:W_S + N_STATE], ref[b, W_Y:W_Y + N_OUTPUTS]

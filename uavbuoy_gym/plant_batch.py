@@ -4,13 +4,20 @@
 vector units. Here the elastic cable's RK4 step is taken for a block of envs together: each
 stage evaluates the sea, the buoy terms and the accelerations of every env in loops over the
 env index with no call and no branch inside (the polynomials and selects of
-:mod:`uavbuoy_gym.elementary`), which LLVM vectorises: four envs per AVX2 instruction (a
-prototype stage took 23 ns per env this way against 91 ns one env at a time). The physics are
-the same inline functions the single-state step calls (:func:`uavbuoy_gym.sea.sea_component`,
-:func:`uavbuoy_gym.plant.buoy_terms`, :func:`uavbuoy_gym.cable.elastic_accelerations`), in the
-same order of operations, so each env's numbers are bit for bit those of
-:func:`uavbuoy_gym.plant.plant_advance` and
+:mod:`uavbuoy_gym.elementary`), which LLVM vectorises: four envs per AVX2 instruction. The
+physics are the same inline functions the single-state step calls
+(:func:`uavbuoy_gym.sea.sea_component`, :func:`uavbuoy_gym.plant.buoy_terms`,
+:func:`uavbuoy_gym.cable.elastic_accelerations`), in the same order of operations, so each env's
+numbers are bit for bit those of :func:`uavbuoy_gym.plant.plant_advance` and
 :func:`uavbuoy_gym.plant.plant_outputs` (``tests/test_plant_batch.py``).
+
+The loops read and write one flat scratch array whose rows are :data:`BLOCK_WIDTH` floats
+wide, a compile-time constant: every access is then the same pointer plus a constant plus the
+env index, which LLVM proves free of overlap. With 2-D views (runtime strides) it would need a
+run-time overlap check for every pair of rows a loop touches, and past eight of them it leaves
+the loop scalar: the stage loop ran at 81 ns per env so, and at 24 ns widened. The wind at the
+stage times is taken in a loop of its own for the same reason (its gust sines, behind a
+branch, made the widened loop look dearer than the scalar one to LLVM's cost model).
 
 The few parts that are not straight-line run per env after the widened loops: a substep whose
 cable crosses r = l is taken again in pieces by the single-state code, and the outputs' angles
@@ -18,10 +25,11 @@ cable crosses r = l is taken again in pieces by the single-state code, and the o
 model), and blocks of fewer than :data:`MIN_ROWS` envs, take the single-state step env by env.
 
 Arrays: ``S`` (B, N_STATE) and ``Y`` (B, N_OUTPUTS) are the envs' states and outputs (views of
-the env workspace), ``waves`` (B, n, WAVE_COLUMNS) their seas and ``sea`` the same transposed to
-(n, WAVE_COLUMNS, B); ``current`` (B,) the lumped currents; only the rows where ``active`` is
-set are advanced. ``scratch`` is a (N_SCRATCH, B) work array. :func:`prepare_seas` fills
-``sea`` and the seas' crest heights in ``scratch``, once for as many steps as the seas stay.
+the env workspace), ``waves`` (B, n, WAVE_COLUMNS) their seas, ``current`` (B,) the lumped
+currents; only the rows where ``active`` is set are advanced. ``scratch`` is a flat work array
+of :func:`scratch_size` floats; :func:`prepare_seas` copies the seas into it (transposed, env
+index last) with their crest heights, once for as many steps as the seas stay. B is at most
+:data:`BLOCK_WIDTH` for the widened step.
 """
 
 from __future__ import annotations
@@ -108,10 +116,23 @@ from uavbuoy_gym.sea import (
 )
 from uavbuoy_gym.wind import wind_speed
 
-__all__ = ["MIN_ROWS", "N_SCRATCH", "advance_rows", "outputs_rows", "prepare_seas", "widens"]
+__all__ = [
+    "BLOCK_WIDTH", "MIN_ROWS", "advance_rows", "outputs_rows", "prepare_seas", "scratch_size",
+    "widens",
+]
+
+
+#: the most envs one block of the widened step holds: the width of every scratch row
+BLOCK_WIDTH = 64
+_W = BLOCK_WIDTH
+#: blocks narrower than this take the single-state step row by row: below one vector of
+#: envs the widened loops only add their overhead
+MIN_ROWS = 4
 
 # rows of the scratch array: the RK4 state x (10), the stage state, the four stage rates, the
-# stage's accelerations and buoy terms, and per-env times and lag outputs
+# rates a stage evaluates, the stage's sea (zeta, v_wx, v_wz, slope, capped height), per-env
+# stage times, wind and lag outputs, the step's start time and lag states, the crest heights,
+# the outputs (in the order Y_*, before they are copied into Y), then the seas
 _NX = 10
 R_X = 0
 R_XS = R_X + _NX
@@ -119,16 +140,29 @@ R_K1 = R_XS + _NX
 R_K2 = R_K1 + _NX
 R_K3 = R_K2 + _NX
 R_K4 = R_K3 + _NX
-R_SEA = R_K4 + _NX  # zeta, v_wx, v_wz, slope, capped height
+R_KS = R_K4 + _NX
+R_SEA = R_KS + _NX
 R_T = R_SEA + 5  # stage time (s)
-R_Y1 = R_T + 1  # lag outputs at the stage (N, N m)
+R_WIND = R_T + 1  # wind along x at the stage time (m/s)
+R_Y1 = R_WIND + 1  # lag outputs at the stage (N, N m)
 R_Y2 = R_Y1 + 1
-R_CREST = R_Y2 + 1  # the sea's crest_height per env (m)
-R_OUT = R_CREST + 1  # the outputs, in the order Y_*, before they are copied into Y
-N_SCRATCH = R_OUT + N_OUTPUTS
-#: blocks narrower than this take the single-state step row by row: below one vector of
-#: envs the widened loops only add their overhead
-MIN_ROWS = 4
+R_T0 = R_Y2 + 1  # t_k of the step (s)
+R_Y1K = R_T0 + 1  # lag outputs at t_k (N, N m)
+R_Y2K = R_Y1K + 1
+R_CREST = R_Y2K + 1  # the sea's crest_height per env (m)
+R_OUT = R_CREST + 1
+R_WAVES = R_OUT + N_OUTPUTS  # component n's column c is row R_WAVES + n WAVE_COLUMNS + c
+# offsets of those rows in the flat array
+_X, _XS, _K1, _KS = R_X * _W, R_XS * _W, R_K1 * _W, R_KS * _W
+_ZETA, _VWX, _VWZ, _SLOPE, _HEIGHT = ((R_SEA + i) * _W for i in range(5))
+_T, _WIND, _Y1, _Y2 = R_T * _W, R_WIND * _W, R_Y1 * _W, R_Y2 * _W
+_T0, _Y1K, _Y2K, _CREST, _OUT = R_T0 * _W, R_Y1K * _W, R_Y2K * _W, R_CREST * _W, R_OUT * _W
+
+
+@njit(cache=True, inline="always")
+def scratch_size(n_components: int) -> int:
+    """Floats of the scratch array of one block, for seas of ``n_components`` components."""
+    return (R_WAVES + n_components * WAVE_COLUMNS) * BLOCK_WIDTH
 
 
 @njit(cache=True, inline="always")
@@ -138,196 +172,230 @@ def widens(p: np.ndarray, n_rows: int) -> bool:
     return p[P_CABLE_ELASTIC] > 0.5 and n_rows >= MIN_ROWS
 
 
+@njit(cache=True, inline="always")
+def _get(w: np.ndarray, i: int) -> float:
+    """``w[i]`` for an offset known only at run time: as an unsigned index, which numba does
+    not wrap around for negative values. The signed index's wrap-around select hides from
+    LLVM that the address moves by one float per env, and the loop stays scalar."""
+    return w[np.uint64(i)]
+
+
+@njit(cache=True, inline="always")
+def _put(w: np.ndarray, i: int, v: float) -> None:
+    """``w[i] = v``, as :func:`_get`."""
+    w[np.uint64(i)] = v
+
+
+@njit(cache=True, inline="always")
+def _wave(n: int, column: int) -> int:
+    # offset of component n's column in the scratch array
+    return (R_WAVES + n * WAVE_COLUMNS + column) * _W
+
+
 @njit(cache=True)
-def prepare_seas(waves: np.ndarray, p: np.ndarray, sea: np.ndarray,
-                 scratch: np.ndarray) -> None:
-    """Copy ``waves`` (B, n, WAVE_COLUMNS) into ``sea`` (n, WAVE_COLUMNS, B), and put each
-    env's :func:`uavbuoy_gym.sea.crest_height` (with the buoy's half height, as
-    :func:`uavbuoy_gym.plant.plant_outputs` takes it) in ``scratch``, summed in the same
-    order."""
-    for b in range(waves.shape[0]):
-        for n in range(waves.shape[1]):
-            for c in range(WAVE_COLUMNS):
-                sea[n, c, b] = waves[b, n, c]
-    crest = scratch[R_CREST]
-    for b in range(waves.shape[0]):
-        crest[b] = 0.5 * p[P_HB]
-    for n in range(sea.shape[0]):
-        for b in range(waves.shape[0]):
-            crest[b] += abs(sea[n, WAVE_AMPLITUDE, b])
+def prepare_seas(waves: np.ndarray, p: np.ndarray, w: np.ndarray) -> None:
+    """Copy ``waves`` (B, n, WAVE_COLUMNS) into the scratch array ``w``, env index last, with
+    each env's :func:`uavbuoy_gym.sea.crest_height` (with the buoy's half height, as
+    :func:`uavbuoy_gym.plant.plant_outputs` takes it), summed in the same order."""
+    nb = waves.shape[0]
+    if nb > BLOCK_WIDTH or w.shape[0] < scratch_size(waves.shape[1]):
+        raise ValueError("a widened block holds at most BLOCK_WIDTH envs, in a scratch array "
+                         "of scratch_size(n_components) floats")
+    for n in range(waves.shape[1]):
+        for c in range(WAVE_COLUMNS):
+            o = _wave(n, c)
+            for b in range(nb):
+                w[o + b] = waves[b, n, c]
+    for b in range(nb):
+        w[_CREST + b] = 0.5 * p[P_HB]
+    for n in range(waves.shape[1]):
+        o = _wave(n, WAVE_AMPLITUDE)
+        for b in range(nb):
+            w[_CREST + b] += abs(w[o + b])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _sea_at_buoys(w: np.ndarray, xs: np.ndarray, h_mean: float, sea: np.ndarray,
-                  current: np.ndarray) -> None:
-    # sea_point of every env at its buoy (x = xs[0], z = xs[1]) at the times w[R_T], into
-    # w[R_SEA:R_SEA + 5]: the same additions, component after component
-    nb = current.shape[0]
-    zeta = w[R_SEA]
-    vwx = w[R_SEA + 1]
-    vwz = w[R_SEA + 2]
-    slope = w[R_SEA + 3]
-    height = w[R_SEA + 4]
-    tt = w[R_T]
-    crest = w[R_CREST]
+def _sea_at_buoys(w: np.ndarray, xs: int, h_mean: float, current: np.ndarray, nb: int,
+                  n_components: int) -> None:
+    # sea_point of every env at its buoy (x in row xs, z in the next) at the times of row
+    # R_T, into the rows R_SEA...: the same additions, component after component
     for b in range(nb):
-        zeta[b] = h_mean
-        vwx[b] = current[b]
-        vwz[b] = 0.0
-        slope[b] = 0.0
-        height[b] = fmin(xs[1, b] - h_mean, crest[b])
-    for n in range(sea.shape[0]):
-        c = sea[n]
+        w[_ZETA + b] = h_mean
+        w[_VWX + b] = current[b]
+        w[_VWZ + b] = 0.0
+        w[_SLOPE + b] = 0.0
+        w[_HEIGHT + b] = fmin(w[xs + _W + b] - h_mean, w[_CREST + b])
+    for n in range(n_components):
+        a = _wave(n, WAVE_AMPLITUDE)
+        om = _wave(n, WAVE_OMEGA)
+        k = _wave(n, WAVE_K)
+        d = _wave(n, WAVE_DIRECTION)
+        ph = _wave(n, WAVE_PHASE)
+        st = _wave(n, WAVE_STOKES)
         for b in range(nb):
             dz, dvx, dvz, dsl = sea_component(
-                c[WAVE_AMPLITUDE, b], c[WAVE_OMEGA, b], c[WAVE_K, b], c[WAVE_DIRECTION, b],
-                c[WAVE_PHASE, b], c[WAVE_STOKES, b], xs[0, b], height[b], tt[b])
-            zeta[b] += dz
-            vwx[b] += dvx
-            vwz[b] += dvz
-            slope[b] += dsl
+                _get(w, a + b), _get(w, om + b), _get(w, k + b), _get(w, d + b),
+                _get(w, ph + b), _get(w, st + b), w[xs + b], w[_HEIGHT + b], w[_T + b])
+            w[_ZETA + b] += dz
+            w[_VWX + b] += dvx
+            w[_VWZ + b] += dvz
+            w[_SLOPE + b] += dsl
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rates(w: np.ndarray, p: np.ndarray, sea: np.ndarray, current: np.ndarray,
-           k: np.ndarray) -> None:
-    """Stage rates ``k`` (10, B) of the stage states ``w[R_XS]`` at the times ``w[R_T]`` under
-    the lag outputs ``w[R_Y1], w[R_Y2]``: :func:`uavbuoy_gym.plant._elastic_rates` per env."""
-    nb = k.shape[1]
-    h_mean = p[P_H]
-    xs = w[R_XS:R_XS + _NX]
-    zeta = w[R_SEA]
-    vwx = w[R_SEA + 1]
-    vwz = w[R_SEA + 2]
-    slope = w[R_SEA + 3]
-    tt = w[R_T]
-    _sea_at_buoys(w, xs, h_mean, sea, current)
-    y1 = w[R_Y1]
-    y2 = w[R_Y2]
+def _rates(w: np.ndarray, p: np.ndarray, current: np.ndarray, nb: int,
+           n_components: int) -> None:
+    """Stage rates (rows R_KS...) of the stage states (rows R_XS...) at the times of row R_T
+    under the lag outputs of rows R_Y1, R_Y2: :func:`uavbuoy_gym.plant._elastic_rates` per
+    env."""
     for b in range(nb):
-        sb, cb, u1, u2, v_im, awt = buoy_terms(zeta[b], slope[b], xs[1, b], y1[b], y2[b],
-                                               False, p)
-        d = elastic_accelerations(xs[0, b], xs[1, b], xs[2, b], xs[3, b], xs[4, b], xs[5, b],
-                                  xs[6, b], xs[7, b], xs[8, b], u1, u2, sb, cb, v_im, awt,
-                                  vwx[b], vwz[b], p, wind_speed(tt[b], p))
-        k[0, b] = xs[4, b]
-        k[1, b] = xs[5, b]
-        k[2, b] = xs[6, b]
-        k[3, b] = xs[7, b]
-        k[4, b] = d[0]
-        k[5, b] = d[1]
-        k[6, b] = d[2]
-        k[7, b] = d[3]
-        k[8, b] = xs[9, b]
-        k[9, b] = d[4]
+        w[_WIND + b] = wind_speed(w[_T + b], p)
+    _sea_at_buoys(w, _XS, p[P_H], current, nb, n_components)
+    for b in range(nb):
+        sb, cb, u1, u2, v_im, awt = buoy_terms(w[_ZETA + b], w[_SLOPE + b], w[_XS + _W + b],
+                                               w[_Y1 + b], w[_Y2 + b], False, p)
+        d = elastic_accelerations(
+            w[_XS + b], w[_XS + _W + b], w[_XS + 2 * _W + b], w[_XS + 3 * _W + b],
+            w[_XS + 4 * _W + b], w[_XS + 5 * _W + b], w[_XS + 6 * _W + b],
+            w[_XS + 7 * _W + b], w[_XS + 8 * _W + b], u1, u2, sb, cb, v_im, awt,
+            w[_VWX + b], w[_VWZ + b], p, w[_WIND + b])
+        w[_KS + b] = w[_XS + 4 * _W + b]
+        w[_KS + _W + b] = w[_XS + 5 * _W + b]
+        w[_KS + 2 * _W + b] = w[_XS + 6 * _W + b]
+        w[_KS + 3 * _W + b] = w[_XS + 7 * _W + b]
+        w[_KS + 4 * _W + b] = d[0]
+        w[_KS + 5 * _W + b] = d[1]
+        w[_KS + 6 * _W + b] = d[2]
+        w[_KS + 7 * _W + b] = d[3]
+        w[_KS + 8 * _W + b] = w[_XS + 9 * _W + b]
+        w[_KS + 9 * _W + b] = d[4]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _stage_state(x: np.ndarray, a: float, k: np.ndarray, xs: np.ndarray) -> None:
+def _copy_rows(w: np.ndarray, src: int, dst: int, nb: int) -> None:
+    # the _NX rows at offset src into those at dst
+    for i in range(_NX):
+        for b in range(nb):
+            _put(w, dst + i * _W + b, _get(w, src + i * _W + b))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _stage_state(w: np.ndarray, a: float, k: int, nb: int) -> None:
     # xs = x + a k, as plant._axpy
     for i in range(_NX):
-        for b in range(x.shape[1]):
-            xs[i, b] = x[i, b] + a * k[i, b]
+        for b in range(nb):
+            _put(w, _XS + i * _W + b, _get(w, _X + i * _W + b) + a * _get(w, k + i * _W + b))
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _lag(w: np.ndarray, S: np.ndarray, u1c: np.ndarray, u2c: np.ndarray, decay: float) -> None:
+def _lag(w: np.ndarray, u1c: np.ndarray, u2c: np.ndarray, decay: float, nb: int) -> None:
     # the rotor-lag outputs u_c + (y_k - u_c) decay at a stage
-    for b in range(S.shape[0]):
-        w[R_Y1, b] = u1c[b] + (S[b, S_Y1] - u1c[b]) * decay
-        w[R_Y2, b] = u2c[b] + (S[b, S_Y2] - u2c[b]) * decay
+    for b in range(nb):
+        w[_Y1 + b] = u1c[b] + (w[_Y1K + b] - u1c[b]) * decay
+        w[_Y2 + b] = u2c[b] + (w[_Y2K + b] - u2c[b]) * decay
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _times(w: np.ndarray, S: np.ndarray, dt: float, tau: float, offset: float) -> None:
+def _times(w: np.ndarray, tau: float, offset: float, nb: int) -> None:
     # the stage times (t_k + tau) + offset, summed as the single-state step sums them
-    for b in range(S.shape[0]):
-        w[R_T, b] = (S[b, S_K] * dt + tau) + offset
+    for b in range(nb):
+        w[_T + b] = (w[_T0 + b] + tau) + offset
 
 
 @njit(cache=True, error_model="numpy")
 def _elastic_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
-                  sea: np.ndarray, current: np.ndarray, u1c: np.ndarray, u2c: np.ndarray,
-                  active: np.ndarray, w: np.ndarray) -> None:
+                  current: np.ndarray, u1c: np.ndarray, u2c: np.ndarray, active: np.ndarray,
+                  w: np.ndarray) -> None:
     # plant._elastic_advance for every env: the same RK4 substeps, stage by stage across envs
     nb = S.shape[0]
+    ncomp = waves.shape[1]
     dt = p[P_DT]
     n = int(p[P_CABLE_NSUB])
     h = dt / n
     tm = p[P_TM]
     length = p[P_L]
-    x = w[R_X:R_X + _NX]
-    xs = w[R_XS:R_XS + _NX]
-    k1 = w[R_K1:R_K1 + _NX]
-    k2 = w[R_K2:R_K2 + _NX]
-    k3 = w[R_K3:R_K3 + _NX]
-    k4 = w[R_K4:R_K4 + _NX]
     for b in range(nb):
-        x[0, b] = S[b, S_XB]
-        x[1, b] = S[b, S_ZB]
-        x[2, b] = S[b, S_XU]
-        x[3, b] = S[b, S_ZU]
-        x[4, b] = S[b, S_XBD]
-        x[5, b] = S[b, S_ZBD]
-        x[6, b] = S[b, S_XUD]
-        x[7, b] = S[b, S_ZUD]
-        x[8, b] = S[b, S_TH]
-        x[9, b] = S[b, S_OM]
+        s = S[b]
+        w[_X + b] = s[S_XB]
+        w[_X + _W + b] = s[S_ZB]
+        w[_X + 2 * _W + b] = s[S_XU]
+        w[_X + 3 * _W + b] = s[S_ZU]
+        w[_X + 4 * _W + b] = s[S_XBD]
+        w[_X + 5 * _W + b] = s[S_ZBD]
+        w[_X + 6 * _W + b] = s[S_XUD]
+        w[_X + 7 * _W + b] = s[S_ZUD]
+        w[_X + 8 * _W + b] = s[S_TH]
+        w[_X + 9 * _W + b] = s[S_OM]
+        w[_T0 + b] = s[S_K] * dt
+        w[_Y1K + b] = s[S_Y1]
+        w[_Y2K + b] = s[S_Y2]
     for j in range(n):
         tau = j * h
         if j == 0:
             for b in range(nb):
-                k1[0, b] = x[4, b]
-                k1[1, b] = x[5, b]
-                k1[2, b] = x[6, b]
-                k1[3, b] = x[7, b]
-                k1[4, b] = Y[b, Y_XBDD]
-                k1[5, b] = Y[b, Y_ZBDD]
-                k1[6, b] = Y[b, Y_XUDD]
-                k1[7, b] = Y[b, Y_ZUDD]
-                k1[8, b] = x[9, b]
-                k1[9, b] = Y[b, Y_THDD]
+                y = Y[b]
+                w[_K1 + b] = w[_X + 4 * _W + b]
+                w[_K1 + _W + b] = w[_X + 5 * _W + b]
+                w[_K1 + 2 * _W + b] = w[_X + 6 * _W + b]
+                w[_K1 + 3 * _W + b] = w[_X + 7 * _W + b]
+                w[_K1 + 4 * _W + b] = y[Y_XBDD]
+                w[_K1 + 5 * _W + b] = y[Y_ZBDD]
+                w[_K1 + 6 * _W + b] = y[Y_XUDD]
+                w[_K1 + 7 * _W + b] = y[Y_ZUDD]
+                w[_K1 + 8 * _W + b] = w[_X + 9 * _W + b]
+                w[_K1 + 9 * _W + b] = y[Y_THDD]
         else:
-            xs[:] = x
-            _lag(w, S, u1c, u2c, exp(-tau / tm))
-            _times(w, S, dt, tau, 0.0)
-            _rates(w, p, sea, current, k1)
+            _copy_rows(w, _X, _XS, nb)
+            _lag(w, u1c, u2c, exp(-tau / tm), nb)
+            _times(w, tau, 0.0, nb)
+            _rates(w, p, current, nb, ncomp)
+            _copy_rows(w, _KS, _K1, nb)
         # _rk4_elastic, stage by stage: stage i + 2 from the rates of stage i + 1, at
         # tau + h/2, tau + h/2, tau + h (one call site, so that _rates is inlined once)
         for i in range(3):
             c = h if i == 2 else 0.5 * h
             if i != 1:
-                _lag(w, S, u1c, u2c, exp(-(tau + c) / tm))
-                _times(w, S, dt, tau, c)
-            _stage_state(x, c, w[R_K1 + _NX * i:R_K2 + _NX * i], xs)
-            _rates(w, p, sea, current, w[R_K2 + _NX * i:R_K3 + _NX * i])
+                _lag(w, u1c, u2c, exp(-(tau + c) / tm), nb)
+                _times(w, tau, c, nb)
+            _stage_state(w, c, _K1 + i * _NX * _W, nb)
+            _rates(w, p, current, nb, ncomp)
+            _copy_rows(w, _KS, _K1 + (i + 1) * _NX * _W, nb)
         wgt = h / 6.0
+        k2, k3, k4 = _K1 + _NX * _W, _K1 + 2 * _NX * _W, _K1 + 3 * _NX * _W
         for i in range(_NX):
+            o = i * _W
             for b in range(nb):
-                xs[i, b] = x[i, b] + wgt * (k1[i, b] + 2.0 * (k2[i, b] + k3[i, b]) + k4[i, b])
+                _put(w, _XS + o + b, _get(w, _X + o + b) + wgt * (
+                    _get(w, _K1 + o + b) + 2.0 * (_get(w, k2 + o + b) + _get(w, k3 + o + b))
+                    + _get(w, k4 + o + b)))
         for b in range(nb):
             if not active[b]:
                 continue
-            old = (x[0, b], x[1, b], x[2, b], x[3, b], x[4, b], x[5, b], x[6, b], x[7, b],
-                   x[8, b], x[9, b])
-            new = (xs[0, b], xs[1, b], xs[2, b], xs[3, b], xs[4, b], xs[5, b], xs[6, b],
-                   xs[7, b], xs[8, b], xs[9, b])
+            old = (w[_X + b], w[_X + _W + b], w[_X + 2 * _W + b], w[_X + 3 * _W + b],
+                   w[_X + 4 * _W + b], w[_X + 5 * _W + b], w[_X + 6 * _W + b],
+                   w[_X + 7 * _W + b], w[_X + 8 * _W + b], w[_X + 9 * _W + b])
+            new = (w[_XS + b], w[_XS + _W + b], w[_XS + 2 * _W + b], w[_XS + 3 * _W + b],
+                   w[_XS + 4 * _W + b], w[_XS + 5 * _W + b], w[_XS + 6 * _W + b],
+                   w[_XS + 7 * _W + b], w[_XS + 8 * _W + b], w[_XS + 9 * _W + b])
             if _stretched(new, length) != _stretched(old, length):
-                new = _refined(old, (k1[0, b], k1[1, b], k1[2, b], k1[3, b], k1[4, b],
-                                     k1[5, b], k1[6, b], k1[7, b], k1[8, b], k1[9, b]),
-                               tau, h, u1c[b], u2c[b], S[b, S_Y1], S[b, S_Y2],
+                k1 = (w[_K1 + b], w[_K1 + _W + b], w[_K1 + 2 * _W + b], w[_K1 + 3 * _W + b],
+                      w[_K1 + 4 * _W + b], w[_K1 + 5 * _W + b], w[_K1 + 6 * _W + b],
+                      w[_K1 + 7 * _W + b], w[_K1 + 8 * _W + b], w[_K1 + 9 * _W + b])
+                new = _refined(old, k1, tau, h, u1c[b], u2c[b], S[b, S_Y1], S[b, S_Y2],
                                S[b, S_K] * dt, p, waves[b], current[b])
             for i in range(_NX):
-                x[i, b] = new[i]
+                w[_X + i * _W + b] = new[i]
     for b in range(nb):
         if not active[b]:
             continue
         s = S[b]
-        s[S_XB], s[S_ZB], s[S_XU], s[S_ZU] = x[0, b], x[1, b], x[2, b], x[3, b]
-        s[S_XBD], s[S_ZBD], s[S_XUD], s[S_ZUD] = x[4, b], x[5, b], x[6, b], x[7, b]
-        s[S_TH], s[S_OM] = x[8, b], x[9, b]
-        s[S_AL], s[S_ALD] = elevation(x[2, b] - x[0, b], x[3, b] - x[1, b],
-                                      x[6, b] - x[4, b], x[7, b] - x[5, b])
+        x = (w[_X + b], w[_X + _W + b], w[_X + 2 * _W + b], w[_X + 3 * _W + b],
+             w[_X + 4 * _W + b], w[_X + 5 * _W + b], w[_X + 6 * _W + b], w[_X + 7 * _W + b],
+             w[_X + 8 * _W + b], w[_X + 9 * _W + b])
+        s[S_XB], s[S_ZB], s[S_XU], s[S_ZU] = x[0], x[1], x[2], x[3]
+        s[S_XBD], s[S_ZBD], s[S_XUD], s[S_ZUD] = x[4], x[5], x[6], x[7]
+        s[S_TH], s[S_OM] = x[8], x[9]
+        s[S_AL], s[S_ALD] = elevation(x[2] - x[0], x[3] - x[1], x[6] - x[4], x[7] - x[5])
         _finish_step(s, p, u1c[b], u2c[b], Y[b])
 
 
@@ -346,12 +414,12 @@ def _refined(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float, 
 
 @njit(cache=True)
 def advance_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
-                 sea: np.ndarray, current: np.ndarray, u1c: np.ndarray, u2c: np.ndarray,
-                 active: np.ndarray, scratch: np.ndarray) -> None:
+                 current: np.ndarray, u1c: np.ndarray, u2c: np.ndarray, active: np.ndarray,
+                 scratch: np.ndarray) -> None:
     """:func:`uavbuoy_gym.plant.plant_advance` of every active env under the commands
     ``u1c`` (N), ``u2c`` (N m); ``Y`` holds their outputs at the current state."""
     if widens(p, S.shape[0]):
-        _elastic_rows(S, Y, p, waves, sea, current, u1c, u2c, active, scratch)
+        _elastic_rows(S, Y, p, waves, current, u1c, u2c, active, scratch)
         return
     for b in range(S.shape[0]):
         if active[b]:
@@ -360,11 +428,10 @@ def advance_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
 
 @njit(cache=True)
 def outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
-                 sea: np.ndarray, current: np.ndarray, active: np.ndarray,
-                 scratch: np.ndarray) -> None:
+                 current: np.ndarray, active: np.ndarray, scratch: np.ndarray) -> None:
     """:func:`uavbuoy_gym.plant.plant_outputs` of every active env."""
     if widens(p, S.shape[0]):
-        _elastic_outputs_rows(S, Y, p, sea, current, active, scratch)
+        _elastic_outputs_rows(S, Y, p, waves.shape[1], current, active, scratch)
         return
     for b in range(S.shape[0]):
         if active[b]:
@@ -372,84 +439,87 @@ def outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
 
 
 @njit(cache=True, error_model="numpy")
-def _elastic_outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, sea: np.ndarray,
+def _elastic_outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, n_components: int,
                           current: np.ndarray, active: np.ndarray, w: np.ndarray) -> None:
-    # plant._elastic_outputs for every env
+    # plant._elastic_outputs for every env; rows R_X... hold the state with k in place of
+    # omega, R_Y1, R_Y2 the lag outputs and the outputs' rows the memories they need
     nb = S.shape[0]
     dt = p[P_DT]
     h_mean = p[P_H]
-    x = w[R_X:R_X + _NX]
-    o = w[R_OUT:R_OUT + N_OUTPUTS]
-    zeta = w[R_SEA]
-    vwx = w[R_SEA + 1]
-    vwz = w[R_SEA + 2]
-    slope = w[R_SEA + 3]
-    tt = w[R_T]
     for b in range(nb):
         s = S[b]
-        x[0, b] = s[S_XB]
-        x[1, b] = s[S_ZB]
-        x[2, b] = s[S_XU]
-        x[3, b] = s[S_ZU]
-        x[4, b] = s[S_XBD]
-        x[5, b] = s[S_ZBD]
-        x[6, b] = s[S_XUD]
-        x[7, b] = s[S_ZUD]
-        x[8, b] = s[S_TH]
-        x[9, b] = s[S_K]
-        w[R_Y1, b] = s[S_Y1]
-        w[R_Y2, b] = s[S_Y2]
-        o[Y_XUD, b] = s[S_M1X]
-        o[Y_ZUD, b] = s[S_M1Z]
-        o[Y_ALDD, b] = s[S_ALD]
+        w[_X + b] = s[S_XB]
+        w[_X + _W + b] = s[S_ZB]
+        w[_X + 2 * _W + b] = s[S_XU]
+        w[_X + 3 * _W + b] = s[S_ZU]
+        w[_X + 4 * _W + b] = s[S_XBD]
+        w[_X + 5 * _W + b] = s[S_ZBD]
+        w[_X + 6 * _W + b] = s[S_XUD]
+        w[_X + 7 * _W + b] = s[S_ZUD]
+        w[_X + 8 * _W + b] = s[S_TH]
+        w[_X + 9 * _W + b] = s[S_K]
+        w[_Y1 + b] = s[S_Y1]
+        w[_Y2 + b] = s[S_Y2]
+        w[_OUT + Y_XUD * _W + b] = s[S_M1X]
+        w[_OUT + Y_ZUD * _W + b] = s[S_M1Z]
+        w[_OUT + Y_ALDD * _W + b] = s[S_ALD]
+    zeta_u = _OUT + Y_ZETA_U * _W
     for b in range(nb):
-        tt[b] = x[9, b] * dt
-        o[Y_ZETA_U, b] = h_mean
-    _sea_at_buoys(w, x, h_mean, sea, current)
-    for n in range(sea.shape[0]):  # surface_elevation under each UAV
-        c = sea[n]
+        w[_T + b] = w[_X + 9 * _W + b] * dt
+        w[zeta_u + b] = h_mean
+    for b in range(nb):
+        w[_WIND + b] = wind_speed(w[_T + b], p)
+    _sea_at_buoys(w, _X, h_mean, current, nb, n_components)
+    for n in range(n_components):  # surface_elevation under each UAV
+        a = _wave(n, WAVE_AMPLITUDE)
+        om = _wave(n, WAVE_OMEGA)
+        k = _wave(n, WAVE_K)
+        d = _wave(n, WAVE_DIRECTION)
+        ph = _wave(n, WAVE_PHASE)
         for b in range(nb):
-            o[Y_ZETA_U, b] += c[WAVE_AMPLITUDE, b] * surface_sine(
-                c[WAVE_OMEGA, b], c[WAVE_K, b], c[WAVE_DIRECTION, b], c[WAVE_PHASE, b],
-                x[2, b], tt[b])
+            w[zeta_u + b] += _get(w, a + b) * surface_sine(
+                _get(w, om + b), _get(w, k + b), _get(w, d + b), _get(w, ph + b),
+                w[_X + 2 * _W + b], w[_T + b])
     for b in range(nb):
-        xb, zb, xu, zu = x[0, b], x[1, b], x[2, b], x[3, b]
-        sb, cb, u1, u2, v_im, awt = buoy_terms(zeta[b], slope[b], zb, w[R_Y1, b], w[R_Y2, b],
-                                               x[9, b] == 0.0, p)
+        xb, zb = w[_X + b], w[_X + _W + b]
+        xu, zu = w[_X + 2 * _W + b], w[_X + 3 * _W + b]
+        sb, cb, u1, u2, v_im, awt = buoy_terms(w[_ZETA + b], w[_SLOPE + b], zb, w[_Y1 + b],
+                                               w[_Y2 + b], w[_X + 9 * _W + b] == 0.0, p)
         xbdd, zbdd, xudd, zudd, thdd, tension, r, rd, tension_uav = elastic_accelerations(
-            xb, zb, xu, zu, x[4, b], x[5, b], x[6, b], x[7, b], x[8, b], u1, u2, sb, cb, v_im,
-            awt, vwx[b], vwz[b], p, wind_speed(tt[b], p))
+            xb, zb, xu, zu, w[_X + 4 * _W + b], w[_X + 5 * _W + b], w[_X + 6 * _W + b],
+            w[_X + 7 * _W + b], w[_X + 8 * _W + b], u1, u2, sb, cb, v_im, awt, w[_VWX + b],
+            w[_VWZ + b], p, w[_WIND + b])
         dx, dz = xu - xb, zu - zb
-        o[Y_XBDD, b] = xbdd
-        o[Y_ZBDD, b] = zbdd
-        o[Y_ALDD, b] = ((dx * (zudd - zbdd) - dz * (xudd - xbdd)) / (r * r)
-                        - 2.0 * rd * o[Y_ALDD, b] / r)
-        o[Y_THDD, b] = thdd
-        o[Y_U1, b] = u1
-        o[Y_U2, b] = u2
-        o[Y_VIM, b] = v_im
-        o[Y_AWT, b] = awt
-        o[Y_ZETA, b] = zeta[b]
-        o[Y_VWX, b] = vwx[b]
-        o[Y_VWZ, b] = vwz[b]
-        o[Y_THW, b] = slope[b]  # the angles follow, per env
-        o[Y_THB, b] = sb
-        o[Y_TENSION, b] = tension_uav
-        o[Y_AXIAL, b] = tension
-        o[Y_XUD, b] = xu / dt - o[Y_XUD, b]
-        o[Y_ZUD, b] = zu / dt - o[Y_ZUD, b]
-        o[Y_XU, b] = xu
-        o[Y_ZU, b] = zu
-        o[Y_TIME, b] = tt[b]
-        o[Y_XUDD, b] = xudd
-        o[Y_ZUDD, b] = zudd
-        o[Y_DIST, b] = r
-        o[Y_DISTD, b] = rd
+        w[_OUT + Y_XBDD * _W + b] = xbdd
+        w[_OUT + Y_ZBDD * _W + b] = zbdd
+        w[_OUT + Y_ALDD * _W + b] = ((dx * (zudd - zbdd) - dz * (xudd - xbdd)) / (r * r)
+                                     - 2.0 * rd * w[_OUT + Y_ALDD * _W + b] / r)
+        w[_OUT + Y_THDD * _W + b] = thdd
+        w[_OUT + Y_U1 * _W + b] = u1
+        w[_OUT + Y_U2 * _W + b] = u2
+        w[_OUT + Y_VIM * _W + b] = v_im
+        w[_OUT + Y_AWT * _W + b] = awt
+        w[_OUT + Y_ZETA * _W + b] = w[_ZETA + b]
+        w[_OUT + Y_VWX * _W + b] = w[_VWX + b]
+        w[_OUT + Y_VWZ * _W + b] = w[_VWZ + b]
+        w[_OUT + Y_THW * _W + b] = w[_SLOPE + b]  # the angles follow, per env
+        w[_OUT + Y_THB * _W + b] = sb
+        w[_OUT + Y_TENSION * _W + b] = tension_uav
+        w[_OUT + Y_AXIAL * _W + b] = tension
+        w[_OUT + Y_XUD * _W + b] = xu / dt - w[_OUT + Y_XUD * _W + b]
+        w[_OUT + Y_ZUD * _W + b] = zu / dt - w[_OUT + Y_ZUD * _W + b]
+        w[_OUT + Y_XU * _W + b] = xu
+        w[_OUT + Y_ZU * _W + b] = zu
+        w[_OUT + Y_TIME * _W + b] = w[_T + b]
+        w[_OUT + Y_XUDD * _W + b] = xudd
+        w[_OUT + Y_ZUDD * _W + b] = zudd
+        w[_OUT + Y_DIST * _W + b] = r
+        w[_OUT + Y_DISTD * _W + b] = rd
     for b in range(nb):
         if not active[b]:
             continue
         y = Y[b]
         for i in range(N_OUTPUTS):
-            y[i] = o[i, b]
-        y[Y_THW] = math.atan(o[Y_THW, b])
-        y[Y_THB] = math.asin(o[Y_THB, b])
+            y[i] = w[_OUT + i * _W + b]
+        y[Y_THW] = math.atan(y[Y_THW])
+        y[Y_THB] = math.asin(y[Y_THB])

@@ -74,13 +74,13 @@ from uavbuoy_gym.measurements import (
 )
 from uavbuoy_gym.plant import plant_advance, plant_outputs
 from uavbuoy_gym.plant_batch import (
-    N_SCRATCH,
+    BLOCK_WIDTH,
     advance_rows,
     outputs_rows,
     prepare_seas,
+    scratch_size,
     widens,
 )
-from uavbuoy_gym.sea import WAVE_COLUMNS
 from uavbuoy_gym.setpoint import setpoint_rate, setpoint_value
 
 # --- workspace row -----------------------------------------------------------------------
@@ -477,15 +477,14 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
     nsub = int(cfg[E_NSUB])
     # the work arrays, views of the caller's buffers (see work_buffers): currents, commands,
     # per-row tracks (worst taut, hanging, fly-over and UAV-clearance margins, previous
-    # thrust, sum of the thrust samples), the plant's scratch, the seas transposed (read only
-    # by the widened plant step), and the active and failed flags
+    # thrust, sum of the thrust samples); the widened plant step's scratch is the block's own
+    # (its rows are BLOCK_WIDTH wide whatever the block's size), and the active and failed flags
     cur = work[0:nb]
     u1c = work[nb:2 * nb]
     u2c = work[2 * nb:3 * nb]
     track = work[3 * nb:_WORK_ROWS * nb].reshape((6, nb))
-    scratch = work[_WORK_ROWS * nb:(_WORK_ROWS + N_SCRATCH) * nb].reshape((N_SCRATCH, nb))
-    sea = work[(_WORK_ROWS + N_SCRATCH) * nb:].reshape((waves.shape[1], waves.shape[2], nb))
-    prepare_seas(waves, p, sea, scratch)
+    scratch = np.empty(scratch_size(waves.shape[1]))
+    prepare_seas(waves, p, scratch)
     active = flags[0:nb]
     failed = flags[nb:2 * nb]
     for b in range(nb):
@@ -502,8 +501,8 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
             if active[b]:
                 u1c[b] = ws[b, W_CMD]
                 u2c[b] = _torque_command(ws[b], cfg, g)
-        advance_rows(S, Y, p, waves, sea, cur, u1c, u2c, active, scratch)
-        outputs_rows(S, Y, p, waves, sea, cur, active, scratch)
+        advance_rows(S, Y, p, waves, cur, u1c, u2c, active, scratch)
+        outputs_rows(S, Y, p, waves, cur, active, scratch)
         for b in range(nb):
             if not active[b]:
                 continue
@@ -610,16 +609,15 @@ def first_invalid_action(actions: np.ndarray, mask: np.ndarray) -> int:
     return -1
 
 
-#: rows per block of the step: wide enough for the widened plant step, narrow enough for the
-#: block's work arrays (about 110 doubles per row) to stay in the L1 and L2 caches
-BLOCK_ROWS = 64
+#: rows per block of the step: as wide as the widened plant step takes, whose scratch rows
+#: (about 130 of them, 64 doubles each) then stay in the L2 cache
+BLOCK_ROWS = BLOCK_WIDTH
 
 
-def work_buffers(n_rows: int, n_components: int) -> tuple[np.ndarray, np.ndarray]:
-    """The float and flag buffers :func:`step_rows` works in, for ``n_rows`` rows of seas
-    of ``n_components`` components: allocated once by the env, not at every step."""
-    per_row = _WORK_ROWS + N_SCRATCH + n_components * WAVE_COLUMNS
-    return np.zeros(n_rows * per_row), np.zeros(2 * n_rows, dtype=np.bool_)
+def work_buffers(n_rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """The float and flag buffers :func:`step_rows` works in, for ``n_rows`` rows: allocated
+    once by the env, not at every step."""
+    return np.zeros(n_rows * _WORK_ROWS), np.zeros(2 * n_rows, dtype=np.bool_)
 
 
 @njit(cache=True)

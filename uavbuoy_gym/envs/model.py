@@ -141,7 +141,7 @@ class EnvModel:
             np.zeros((n, self.n_obs)),
             np.zeros((n, core.N_OUT)),
             np.zeros((n, 2)),
-            *core.work_buffers(n, self.scenario.n_components),
+            *core.work_buffers(n),
         )
 
     # --- episodes ------------------------------------------------------------------------
