@@ -54,14 +54,16 @@ def _cross_cable(ws: np.ndarray, p: np.ndarray, b: int) -> None:
     s[S_ZUD] += dz / r
 
 
-@pytest.mark.parametrize(("cable", "substeps"), [("elastic", 1), ("elastic", 3), ("rigid", 1)])
-def test_rows_equal_the_single_state_step_bit_for_bit(cable, substeps):
-    """Ten physics steps of eight rows (one crossing r = l, one inactive) give exactly the
-    states and outputs of plant_advance and plant_outputs applied to each row alone, with one
-    RK4 substep per physics step (the default cable) and with three (a stiffer one)."""
-    ws, waves, p = _rows(cable=cable)
+@pytest.mark.parametrize(("cable", "substeps", "n"), [
+    ("elastic", 1, 8), ("elastic", 1, 13), ("elastic", 3, 8), ("rigid", 1, 8),
+])
+def test_rows_equal_the_single_state_step_bit_for_bit(cable, substeps, n):
+    """Ten physics steps of n rows (one crossing r = l, one inactive) give exactly the states
+    and outputs of plant_advance and plant_outputs applied to each row alone, with one RK4
+    substep per physics step (the default cable) and with three (a stiffer one). Thirteen
+    rows are three vectors of four and one row the loops' scalar remainder takes."""
+    ws, waves, p = _rows(n, cable=cable)
     p[P_CABLE_NSUB] = substeps
-    n = ws.shape[0]
     if cable == "elastic":
         _cross_cable(ws, p, 2)
     y0 = ws[:, W_Y:W_Y + N_OUTPUTS]
@@ -94,3 +96,42 @@ def test_rows_equal_the_single_state_step_bit_for_bit(cable, substeps):
         assert np.array_equal(ws, ref)
     assert np.array_equal(ws[5], start[5])  # the inactive row is untouched
     assert crossed == (cable == "elastic")  # the refined substep was exercised
+
+
+def test_prepare_seas_refuses_a_block_it_cannot_hold():
+    """A block wider than BLOCK_WIDTH, or a scratch array too short for its seas, is an error,
+    not a write past the rows."""
+    p = np.zeros(N_PLANT_PARAMS)
+    waves = np.zeros((plant_batch.BLOCK_WIDTH + 1, 2, 6))
+    with pytest.raises(ValueError, match="BLOCK_WIDTH"):
+        plant_batch.prepare_seas(waves, p, np.empty(plant_batch.scratch_size(2)))
+    with pytest.raises(ValueError, match="scratch_size"):
+        plant_batch.prepare_seas(waves[:8], p, np.empty(plant_batch.scratch_size(1)))
+
+
+def test_stage_loops_compile_to_packed_arithmetic():
+    """The RK4 stage's loop (two call sites of _rates) and the outputs' loop compile to packed
+    vector arithmetic: the square roots of cable_tension and buoy_pitch_sincos become vsqrtpd
+    (x86 with AVX2). Every other test passes whether LLVM widens these loops or not, and the
+    vector env runs at half the speed when it does not: with 2-D views of the scratch array
+    (run-time strides) and signed run-time offsets, it left them scalar (no vsqrtpd at all).
+    Compiles both functions afresh, as the cache keeps no assembly: about 20 s."""
+    from llvmlite import binding
+    from numba import njit, typeof
+
+    if not binding.get_host_cpu_features().get("avx2"):
+        pytest.skip("counts AVX2 instructions; this CPU has none")
+    ws, waves, p = _rows(8)
+    S, Y = ws[:, W_S:W_S + N_STATE], ws[:, W_Y:W_Y + N_OUTPUTS]
+    cur = np.ascontiguousarray(ws[:, W_CUR])
+    flags = np.ones(8, dtype=np.bool_)
+    scratch = np.empty(plant_batch.scratch_size(waves.shape[1]))
+    cases = [
+        (plant_batch._elastic_rows, (S, Y, p, waves, cur, cur, cur, flags, scratch), 4),
+        (plant_batch._elastic_outputs_rows, (S, Y, p, 2, cur, flags, scratch), 2),
+    ]
+    for kernel, args, sites in cases:
+        fresh = njit(error_model="numpy")(kernel.py_func)
+        fresh.compile(tuple(typeof(a) for a in args))
+        asm = next(iter(fresh.inspect_asm().values()))
+        assert asm.count("vsqrtpd") >= sites, kernel.__name__
