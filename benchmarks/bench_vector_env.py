@@ -4,7 +4,7 @@ training speed with the native env against ``SubprocVecEnv``.
 Both sides are measured in the same run, alternately, and the ratio is what to read.
 
     python benchmarks/bench_vector_env.py [--sizes 1 64 1024 8192] [--ppo-steps 20000]
-        [--ppo-envs 8 64] [--ppo-settings light configs/train/ppo_direct.yaml]
+        [--ppo-envs 8 64] [--ppo-settings sb3-defaults light configs/train/ppo_direct.yaml]
 """
 
 from __future__ import annotations
@@ -49,14 +49,19 @@ def vector_table(sizes: list[int], seconds: float) -> list[tuple[int, float, flo
     return rows
 
 
-#: PPO's settings for the training-speed rows: ``light`` is a cheap learner (short rollouts,
-#: five epochs on batches of 256), which gives the env its largest share; a path is a training
-#: config of ``uavbuoy train`` (its hyperparameters, normalisation and env options)
+#: PPO's settings for the training-speed rows: ``sb3-defaults`` is PPO as Stable-Baselines3
+#: ships it (MlpPolicy, n_steps 2048, batch 64, 10 epochs), the learner a user starts from;
+#: ``light`` is a cheap learner (short rollouts, five epochs on batches of 256), which gives the
+#: env its largest share; a path is a training config of ``uavbuoy train`` (its
+#: hyperparameters, normalisation and env options)
+SB3_DEFAULTS = "sb3-defaults"
 LIGHT = "light"
 
 
 def _ppo_setting(setting: str) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any] | None]:
     """(PPO keywords, env options, VecNormalize keywords or None) of a setting."""
+    if setting == SB3_DEFAULTS:
+        return {"policy": "MlpPolicy"}, {}, None
     if setting == LIGHT:
         return {"policy": "MlpPolicy", "n_steps": 256, "batch_size": 256, "n_epochs": 5}, {}, None
     from agents.training import load_config
@@ -100,7 +105,7 @@ def ppo_steps_per_s(kind: str, n_envs: int, steps: int, setting: str = LIGHT
     model.learn(n_envs * model.n_steps)  # warm-up: compilation, first rollout
     Timed.spent = 0.0
     t0 = time.perf_counter()
-    model.learn(max(steps, 2 * n_envs * model.n_steps), reset_num_timesteps=False)
+    model.learn(max(steps, n_envs * model.n_steps), reset_num_timesteps=False)
     dt = time.perf_counter() - t0
     done = model.num_timesteps - n_envs * model.n_steps
     venv.close()
@@ -117,8 +122,9 @@ def main() -> None:
                         help="n_envs of the PPO rows; SubprocVecEnv runs the first only (one "
                              "process per env)")
     parser.add_argument("--ppo-settings", nargs="+",
-                        default=[LIGHT, "configs/train/ppo_direct.yaml"],
-                        help=f"{LIGHT!r} or training configs (PPO) whose settings to train with")
+                        default=[SB3_DEFAULTS, LIGHT, "configs/train/ppo_direct.yaml"],
+                        help=f"{SB3_DEFAULTS!r}, {LIGHT!r} or training configs (PPO) whose "
+                             "settings to train with")
     args = parser.parse_args()
     for key, value in machine_description().items():
         print(f"{key}: {value}")
