@@ -119,7 +119,11 @@ def test_stage_loops_compile_to_packed_arithmetic():
     from llvmlite import binding
     from numba import njit, typeof
 
-    if not binding.get_host_cpu_features().get("avx2"):
+    try:
+        avx2 = bool(binding.get_host_cpu_features().get("avx2"))
+    except RuntimeError:  # LLVM cannot read this host's features
+        avx2 = False
+    if not avx2:
         pytest.skip("counts AVX2 instructions; this CPU has none")
     ws, waves, p = _rows(8)
     S, Y = ws[:, W_S:W_S + N_STATE], ws[:, W_Y:W_Y + N_OUTPUTS]
