@@ -302,6 +302,24 @@ def _times(w: np.ndarray, tau: float, offset: float, nb: int) -> None:
         w[_T + b] = (w[_T0 + b] + tau) + offset
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _load_state(w: np.ndarray, S: np.ndarray, nb: int, tenth: int) -> None:
+    # rows R_X... from the envs' states: x_b, z_b, x_u, z_u, their rates, theta_u, and the
+    # state entry ``tenth`` (omega_u for the RK4 step, the step counter for the outputs)
+    for b in range(nb):
+        s = S[b]
+        w[_X + b] = s[S_XB]
+        w[_X + _W + b] = s[S_ZB]
+        w[_X + 2 * _W + b] = s[S_XU]
+        w[_X + 3 * _W + b] = s[S_ZU]
+        w[_X + 4 * _W + b] = s[S_XBD]
+        w[_X + 5 * _W + b] = s[S_ZBD]
+        w[_X + 6 * _W + b] = s[S_XUD]
+        w[_X + 7 * _W + b] = s[S_ZUD]
+        w[_X + 8 * _W + b] = s[S_TH]
+        w[_X + 9 * _W + b] = s[tenth]
+
+
 @njit(cache=True, error_model="numpy")
 def _elastic_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
                   current: np.ndarray, u1c: np.ndarray, u2c: np.ndarray, active: np.ndarray,
@@ -314,18 +332,9 @@ def _elastic_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray
     h = dt / n
     tm = p[P_TM]
     length = p[P_L]
+    _load_state(w, S, nb, S_OM)
     for b in range(nb):
         s = S[b]
-        w[_X + b] = s[S_XB]
-        w[_X + _W + b] = s[S_ZB]
-        w[_X + 2 * _W + b] = s[S_XU]
-        w[_X + 3 * _W + b] = s[S_ZU]
-        w[_X + 4 * _W + b] = s[S_XBD]
-        w[_X + 5 * _W + b] = s[S_ZBD]
-        w[_X + 6 * _W + b] = s[S_XUD]
-        w[_X + 7 * _W + b] = s[S_ZUD]
-        w[_X + 8 * _W + b] = s[S_TH]
-        w[_X + 9 * _W + b] = s[S_OM]
         w[_T0 + b] = s[S_K] * dt
         w[_Y1K + b] = s[S_Y1]
         w[_Y2K + b] = s[S_Y2]
@@ -446,18 +455,9 @@ def _elastic_outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, n_compone
     nb = S.shape[0]
     dt = p[P_DT]
     h_mean = p[P_H]
+    _load_state(w, S, nb, S_K)
     for b in range(nb):
         s = S[b]
-        w[_X + b] = s[S_XB]
-        w[_X + _W + b] = s[S_ZB]
-        w[_X + 2 * _W + b] = s[S_XU]
-        w[_X + 3 * _W + b] = s[S_ZU]
-        w[_X + 4 * _W + b] = s[S_XBD]
-        w[_X + 5 * _W + b] = s[S_ZBD]
-        w[_X + 6 * _W + b] = s[S_XUD]
-        w[_X + 7 * _W + b] = s[S_ZUD]
-        w[_X + 8 * _W + b] = s[S_TH]
-        w[_X + 9 * _W + b] = s[S_K]
         w[_Y1 + b] = s[S_Y1]
         w[_Y2 + b] = s[S_Y2]
         w[_OUT + Y_XUD * _W + b] = s[S_M1X]
