@@ -15,9 +15,9 @@ The loops read and write one flat scratch array whose rows are :data:`BLOCK_WIDT
 wide, a compile-time constant: every access is then the same pointer plus a constant plus the
 env index, which LLVM proves free of overlap. With 2-D views (runtime strides) it would need a
 run-time overlap check for every pair of rows a loop touches, and past eight of them it leaves
-the loop scalar: the stage loop ran at 81 ns per env so, and at 24 ns widened. The wind at the
-stage times is taken in a loop of its own for the same reason (its gust sines, behind a
-branch, made the widened loop look dearer than the scalar one to LLVM's cost model).
+the loop scalar (the stage's rate loop: 81 ns per env scalar, 24 ns widened). The wind at the
+stage times is taken in a loop of its own: its gust sines, behind a branch, made the widened
+loop look dearer than the scalar one to LLVM's cost model.
 
 The few parts that are not straight-line run per env after the widened loops: a substep whose
 cable crosses r = l is taken again in pieces by the single-state code, and the outputs' angles
