@@ -187,6 +187,14 @@ def _put(w: np.ndarray, i: int, v: float) -> None:
 
 
 @njit(cache=True, inline="always")
+def _column(w: np.ndarray, o: int, b: int) -> tuple:
+    # env b's _NX values in the rows from offset o (a state or a rate, as plant's tuples)
+    return (w[o + b], w[o + _W + b], w[o + 2 * _W + b], w[o + 3 * _W + b],
+            w[o + 4 * _W + b], w[o + 5 * _W + b], w[o + 6 * _W + b], w[o + 7 * _W + b],
+            w[o + 8 * _W + b], w[o + 9 * _W + b])
+
+
+@njit(cache=True, inline="always")
 def _wave(n: int, column: int) -> int:
     # offset of component n's column in the scratch array
     return (R_WAVES + n * WAVE_COLUMNS + column) * _W
@@ -247,7 +255,9 @@ def _rates(w: np.ndarray, p: np.ndarray, current: np.ndarray, nb: int,
            n_components: int) -> None:
     """Stage rates (rows R_KS...) of the stage states (rows R_XS...) at the times of row R_T
     under the lag outputs of rows R_Y1, R_Y2: :func:`uavbuoy_gym.plant._elastic_rates` per
-    env."""
+    env. Fixed rows, which the caller copies where the stage's rates go: stored at a run-time
+    offset, they leave this loop scalar (``tests/test_plant_batch.py`` counts its packed
+    square roots)."""
     for b in range(nb):
         w[_WIND + b] = wind_speed(w[_T + b], p)
     _sea_at_buoys(w, _XS, p[P_H], current, nb, n_components)
@@ -380,27 +390,18 @@ def _elastic_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray
         for b in range(nb):
             if not active[b]:
                 continue
-            old = (w[_X + b], w[_X + _W + b], w[_X + 2 * _W + b], w[_X + 3 * _W + b],
-                   w[_X + 4 * _W + b], w[_X + 5 * _W + b], w[_X + 6 * _W + b],
-                   w[_X + 7 * _W + b], w[_X + 8 * _W + b], w[_X + 9 * _W + b])
-            new = (w[_XS + b], w[_XS + _W + b], w[_XS + 2 * _W + b], w[_XS + 3 * _W + b],
-                   w[_XS + 4 * _W + b], w[_XS + 5 * _W + b], w[_XS + 6 * _W + b],
-                   w[_XS + 7 * _W + b], w[_XS + 8 * _W + b], w[_XS + 9 * _W + b])
+            old = _column(w, _X, b)
+            new = _column(w, _XS, b)
             if _stretched(new, length) != _stretched(old, length):
-                k1 = (w[_K1 + b], w[_K1 + _W + b], w[_K1 + 2 * _W + b], w[_K1 + 3 * _W + b],
-                      w[_K1 + 4 * _W + b], w[_K1 + 5 * _W + b], w[_K1 + 6 * _W + b],
-                      w[_K1 + 7 * _W + b], w[_K1 + 8 * _W + b], w[_K1 + 9 * _W + b])
-                new = _refined(old, k1, tau, h, u1c[b], u2c[b], S[b, S_Y1], S[b, S_Y2],
-                               S[b, S_K] * dt, p, waves[b], current[b])
+                new = _refined(old, _column(w, _K1, b), tau, h, u1c[b], u2c[b], w[_Y1K + b],
+                               w[_Y2K + b], w[_T0 + b], p, waves[b], current[b])
             for i in range(_NX):
                 w[_X + i * _W + b] = new[i]
     for b in range(nb):
         if not active[b]:
             continue
         s = S[b]
-        x = (w[_X + b], w[_X + _W + b], w[_X + 2 * _W + b], w[_X + 3 * _W + b],
-             w[_X + 4 * _W + b], w[_X + 5 * _W + b], w[_X + 6 * _W + b], w[_X + 7 * _W + b],
-             w[_X + 8 * _W + b], w[_X + 9 * _W + b])
+        x = _column(w, _X, b)
         s[S_XB], s[S_ZB], s[S_XU], s[S_ZU] = x[0], x[1], x[2], x[3]
         s[S_XBD], s[S_ZBD], s[S_XUD], s[S_ZUD] = x[4], x[5], x[6], x[7]
         s[S_TH], s[S_OM] = x[8], x[9]

@@ -609,11 +609,6 @@ def first_invalid_action(actions: np.ndarray, mask: np.ndarray) -> int:
     return -1
 
 
-#: rows per block of the step: as wide as the widened plant step takes, whose scratch rows
-#: (about 130 of them, 64 doubles each) then stay in the L2 cache
-BLOCK_ROWS = BLOCK_WIDTH
-
-
 def work_buffers(n_rows: int) -> tuple[np.ndarray, np.ndarray]:
     """The float and flag buffers :func:`step_rows` works in, for ``n_rows`` rows: allocated
     once by the env, not at every step."""
@@ -626,7 +621,7 @@ def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
               flags: np.ndarray) -> int:
     """One control step of the rows where ``mask`` is set, under normalised ``actions``
     (B, 2), clipped in place; ``work, flags`` from :func:`work_buffers`. The rows go in blocks
-    of :data:`BLOCK_ROWS`.
+    of :data:`uavbuoy_gym.plant_batch.BLOCK_WIDTH`, the widest the widened plant step takes.
 
     Returns -1, or, without stepping anything, the first row whose action is not finite.
     """
@@ -635,8 +630,8 @@ def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
         return bad
     n = ws.shape[0]
     per_row = work.shape[0] // n
-    for lo in range(0, n, BLOCK_ROWS):
-        hi = min(lo + BLOCK_ROWS, n)
+    for lo in range(0, n, BLOCK_WIDTH):
+        hi = min(lo + BLOCK_WIDTH, n)
         _step_any(ws[lo:hi], cfg, waves[lo:hi], actions[lo:hi], obs[lo:hi], out[lo:hi],
                   mask[lo:hi], work[lo * per_row:hi * per_row], flags[2 * lo:2 * hi])
     return -1
@@ -644,8 +639,8 @@ def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
 
 def parallel_blocks(n_rows: int, n_threads: int) -> int:
     """How many blocks :func:`step_rows_parallel` splits ``n_rows`` rows into: one per thread
-    at least, and none wider than :data:`BLOCK_ROWS`."""
-    return max(min(n_threads, n_rows), -(-n_rows // BLOCK_ROWS))
+    at least, and none wider than :data:`BLOCK_WIDTH`."""
+    return max(min(n_threads, n_rows), -(-n_rows // BLOCK_WIDTH))
 
 
 @njit(cache=True, parallel=True)
