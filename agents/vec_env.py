@@ -17,17 +17,30 @@ __all__ = ["NativeVecEnv", "make_sb3_vec_env"]
 
 VEC_ENV_KINDS = ("native", "dummy", "subproc")
 
+#: from this many envs on, the SB3 adapter steps its blocks of envs on numba's threads. In a
+#: training loop the learner's code runs between two steps and waking the worker thread then
+#: costs more than it saves for fewer envs (PPO of configs/train/ppo_direct.yaml, 2-core AMD
+#: EPYC, env share of the wall-clock serial against threaded: 8 envs 5.5-5.7 % against
+#: 6.5-7.2 %, 16 envs 4.4 % against 5.0 %, 32 envs 4.7 % against 4.3 %, 64 envs 3.8 % against
+#: 3.2 %), although alone, stepped in a loop, threads win from 2 envs on
+#: (:data:`uavbuoy_gym.envs.vector_env.PARALLEL_THRESHOLD`)
+TRAINING_PARALLEL_THRESHOLD = 32
+
 
 class NativeVecEnv(VecEnv):
     """SB3's ``VecEnv`` over :class:`UAVBuoyVectorEnv`: same-step reset, the final observation
     in ``info["terminal_observation"]`` and ``info["TimeLimit.truncated"]``, as ``DummyVecEnv``.
 
     Per-step infos carry ``cost``; the step that ends an episode adds ``is_success`` and
-    ``termination_reason``.
+    ``termination_reason``. ``threads=None`` steps on numba's threads from
+    :data:`TRAINING_PARALLEL_THRESHOLD` envs on.
     """
 
-    def __init__(self, num_envs: int, seed: int | None = None, **env_kwargs: Any) -> None:
-        self.venv = UAVBuoyVectorEnv(num_envs, **env_kwargs)
+    def __init__(self, num_envs: int, seed: int | None = None, threads: bool | None = None,
+                 **env_kwargs: Any) -> None:
+        if threads is None:
+            threads = num_envs >= TRAINING_PARALLEL_THRESHOLD
+        self.venv = UAVBuoyVectorEnv(num_envs, threads=threads, **env_kwargs)
         super().__init__(num_envs, self.venv.single_observation_space,
                          self.venv.single_action_space)
         self._actions: np.ndarray | None = None
@@ -49,10 +62,12 @@ class NativeVecEnv(VecEnv):
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         # the arrays only: SB3 reads these few info entries, the others are not built
         obs, rewards, terminated, truncated = self.venv.step_arrays(self._actions)
-        dones = terminated | truncated
+        # n_ended: the kernel's count, cheaper than reducing the flags at every step
+        ended = self.venv.n_ended
+        dones = terminated | truncated if ended else terminated
         infos: list[dict[str, Any]] = [{"cost": c} for c in
                                        self.venv.step_outputs("cost").tolist()]
-        if dones.any():
+        if ended:
             success = self.venv.successes(dones, terminated)
             reasons = self.venv.termination_reasons(terminated)
             for i in np.flatnonzero(dones):

@@ -4,7 +4,8 @@ training speed with the native env against ``SubprocVecEnv``.
 Both sides are measured in the same run, alternately, and the ratio is what to read.
 
     python benchmarks/bench_vector_env.py [--sizes 1 64 1024 8192] [--ppo-steps 20000]
-        [--ppo-envs 8 64] [--ppo-settings sb3-defaults light configs/train/ppo_direct.yaml]
+        [--ppo-envs 8 16 64] [--subproc-max-envs 16]
+        [--ppo-settings sb3-defaults light configs/train/ppo_direct.yaml]
 """
 
 from __future__ import annotations
@@ -118,9 +119,12 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 8192])
     parser.add_argument("--seconds", type=float, default=2.0)
     parser.add_argument("--ppo-steps", type=int, default=20000)
-    parser.add_argument("--ppo-envs", type=int, nargs="+", default=[8, 64],
-                        help="n_envs of the PPO rows; SubprocVecEnv runs the first only (one "
-                             "process per env)")
+    parser.add_argument("--ppo-envs", type=int, nargs="+", default=[8, 16, 64],
+                        help="n_envs of the PPO rows")
+    parser.add_argument("--subproc-max-envs", type=int, default=16,
+                        help="SubprocVecEnv runs the rows up to this n_envs only: one process "
+                             "per env, each about 430 MB with torch loaded (64 of them do not "
+                             "fit in 24 GB)")
     parser.add_argument("--ppo-settings", nargs="+",
                         default=[SB3_DEFAULTS, LIGHT, "configs/train/ppo_direct.yaml"],
                         help=f"{SB3_DEFAULTS!r}, {LIGHT!r} or training configs (PPO) whose "
@@ -141,9 +145,9 @@ def main() -> None:
           "| PPO setting | n_envs | native steps/s | env share | SubprocVecEnv steps/s | "
           "env share | native / Subproc |\n|---|---|---|---|---|---|---|")
     for setting in args.ppo_settings:
-        for i, n in enumerate(args.ppo_envs):
+        for n in args.ppo_envs:
             native, share = ppo_steps_per_s("native", n, args.ppo_steps, setting)
-            if i == 0:
+            if n <= args.subproc_max_envs:
                 sub, sub_share = ppo_steps_per_s("subproc", n, args.ppo_steps, setting)
                 rest = f"{sub:,.0f} | {sub_share:.1%} | {native / sub:.2f}"
             else:

@@ -8,6 +8,7 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import uavbuoy_gym
+from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.vector_env import UAVBuoyVectorEnv
 from uavbuoy_gym.scenario import ConfigError
 
@@ -54,6 +55,8 @@ def test_batched_equals_sync_vector_env_across_autoresets(kwargs, min_ends):
         r2 = sync.step(a)
         _assert_same_step(r1, r2, k)
         ends += int((r1[2] | r1[3]).sum())
+        # the kernel's count, which spares the adapters reducing the flags
+        assert native.n_ended == int((r1[2] | r1[3]).sum()), k
         guarded += int(r1[4]["guard_active"].sum())
     assert ends >= min_ends  # random actions end episodes: autoreset is exercised
     assert (guarded > 0) == ("tension_guard" in kwargs)
@@ -161,6 +164,23 @@ def test_sb3_adapter_same_step_reset_and_ppo_smoke():
                     batch_size=64, n_epochs=1, seed=0, verbose=0)
     model.learn(256)
     assert model.num_timesteps == 256
+
+
+def test_sb3_adapter_steps_small_batches_serially():
+    """In training, the learner runs between two steps: below TRAINING_PARALLEL_THRESHOLD envs
+    the adapter keeps the kernel on the calling thread (the threads' wake-up costs more there),
+    from it on it spreads the blocks over numba's threads; threads= overrides it."""
+    pytest.importorskip("stable_baselines3")
+    import numba
+
+    from agents.vec_env import TRAINING_PARALLEL_THRESHOLD, NativeVecEnv
+
+    threads = numba.get_num_threads()
+    n = TRAINING_PARALLEL_THRESHOLD
+    assert NativeVecEnv(n - 1).venv._blocks == 0
+    assert NativeVecEnv(n - 1, threads=True).venv._blocks == core.parallel_blocks(n - 1, threads)
+    assert NativeVecEnv(n).venv._blocks == core.parallel_blocks(n, threads) > 0
+    assert NativeVecEnv(n, threads=False).venv._blocks == 0
 
 
 def test_sb3_adapter_infos_match_the_single_env():

@@ -18,7 +18,10 @@ from pydantic.dataclasses import dataclass
 
 from uavbuoy_gym.params import STRICT, NonNegative, Positive
 
-__all__ = ["SpeedProfile", "pack_setpoint", "setpoint_rate", "setpoint_value"]
+__all__ = [
+    "SpeedProfile", "pack_setpoint", "setpoint_rate", "setpoint_rate_sum", "setpoint_sum",
+    "setpoint_value",
+]
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -70,22 +73,39 @@ def pack_setpoint(
 def setpoint_value(t: float, steps: np.ndarray, offset: float, tau: float) -> float:
     """Filtered reference V-bar(t) (m/s): offset + sum_i jump_i s(t - t_i), with the unit step
     response s(tau') = 1 - (1 + tau'/tau) exp(-tau'/tau) of 1/(tau s + 1)^2."""
-    v = offset
-    for i in range(steps.shape[0]):
-        r = (t - steps[i, 0]) / tau
-        if r <= 0.0:
-            break  # the switch times increase: the later ones have not happened yet
-        v += steps[i, 1] * (1.0 - (1.0 + r) * math.exp(-r))
-    return v
+    return setpoint_sum(t, steps[:, 0], steps[:, 1], offset, tau)
 
 
 @njit(cache=True)
 def setpoint_rate(t: float, steps: np.ndarray, tau: float) -> float:
     """Time derivative of :func:`setpoint_value` (m/s^2)."""
+    return setpoint_rate_sum(t, steps[:, 0], steps[:, 1], tau)
+
+
+# The two below take the switch times (s) and the jumps (m/s) as two 1-D views: the env's
+# kernels read them as strided views of a workspace row, which costs less at every physics
+# sample than reshaping the row into the (n, 2) array.
+
+@njit(cache=True, inline="always")
+def setpoint_sum(t: float, times: np.ndarray, jumps: np.ndarray, offset: float,
+                 tau: float) -> float:
+    """:func:`setpoint_value` with the steps as ``times, jumps`` (m/s)."""
+    v = offset
+    for i in range(times.shape[0]):
+        r = (t - times[i]) / tau
+        if r <= 0.0:
+            break  # the switch times increase: the later ones have not happened yet
+        v += jumps[i] * (1.0 - (1.0 + r) * math.exp(-r))
+    return v
+
+
+@njit(cache=True, inline="always")
+def setpoint_rate_sum(t: float, times: np.ndarray, jumps: np.ndarray, tau: float) -> float:
+    """:func:`setpoint_rate` with the steps as ``times, jumps`` (m/s^2)."""
     v = 0.0
-    for i in range(steps.shape[0]):
-        r = (t - steps[i, 0]) / tau
+    for i in range(times.shape[0]):
+        r = (t - times[i]) / tau
         if r <= 0.0:
             break
-        v += steps[i, 1] * r * math.exp(-r) / tau
+        v += jumps[i] * r * math.exp(-r) / tau
     return v

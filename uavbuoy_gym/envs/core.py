@@ -81,7 +81,7 @@ from uavbuoy_gym.plant_batch import (
     scratch_size,
     widens,
 )
-from uavbuoy_gym.setpoint import setpoint_rate, setpoint_value
+from uavbuoy_gym.setpoint import setpoint_rate_sum, setpoint_sum
 
 # --- workspace row -----------------------------------------------------------------------
 W_S = 0
@@ -195,20 +195,20 @@ def _observe(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, obs: np.ndarra
     y = row[W_Y:W_Y + N_OUTPUTS]
     m = row[W_M:W_M + N_MEAS]
     p = cfg[E_P0:E_P0 + N_PLANT_PARAMS]
-    nseg = int(cfg[E_NSEG])
-    sp = row[W_SP:W_SP + 2 * nseg].reshape((nseg, 2))
+    times, jumps = _setpoint_steps(row, cfg)
     tau = cfg[E_TAU]
     off = row[W_SPOFF]
     t = y[Y_TIME]
-    v_bar = setpoint_value(t, sp, off, tau)
-    measure(s, y, p, row[W_CUR], v_bar, setpoint_rate(t, sp, tau), row[W_ZREF], m)
+    v_bar = setpoint_sum(t, times, jumps, off, tau)
+    measure(s, y, p, row[W_CUR], v_bar, setpoint_rate_sum(t, times, jumps, tau), row[W_ZREF],
+            m)
     npv = int(cfg[E_NPREV])
     scales = cfg[E_PV0 + npv:]
     obs[0] = m[M_V] - v_bar
     obs[1] = v_bar
     obs[2] = m[M_VBAR_RATE]
     for j in range(npv):
-        obs[3 + j] = setpoint_value(t + cfg[E_PV0 + j], sp, off, tau) - v_bar
+        obs[3 + j] = setpoint_sum(t + cfg[E_PV0 + j], times, jumps, off, tau) - v_bar
     i = 3 + npv
     obs[i] = m[M_AL]
     obs[i + 1] = m[M_ALD]
@@ -247,20 +247,29 @@ def _observe(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, obs: np.ndarra
 
 
 @njit(cache=True, inline="always")
-def _accumulate(row: np.ndarray, cfg: np.ndarray) -> None:
-    """Running metrics at one physics sample."""
-    y = row[W_Y:W_Y + N_OUTPUTS]
-    acc = row[W_ACC:W_ACC + N_ACC]
-    nseg = int(cfg[E_NSEG])
-    sp = row[W_SP:W_SP + 2 * nseg].reshape((nseg, 2))
-    v_bar = setpoint_value(y[Y_TIME], sp, row[W_SPOFF], cfg[E_TAU])
-    acc[A_SUM_EV] += abs(row[W_S + S_XBD] - v_bar)
-    h = cfg[E_P0 + P_H]
-    acc[A_SUM_EZ] += abs(y[Y_ZU] - h - row[W_ZREF])
-    acc[A_N] += 1.0
-    acc[A_MIN_T] = min(acc[A_MIN_T], y[Y_TENSION])
-    acc[A_MAX_T] = max(acc[A_MAX_T], y[Y_TENSION])
-    acc[A_MIN_IMM] = min(acc[A_MIN_IMM], y[Y_VIM] / cfg[E_P0 + P_VOL])
+def _setpoint_steps(row: np.ndarray, cfg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    # the row's setpoint switch times (s) and jumps (m/s), two strided views of the row: at
+    # every physics sample they cost less than reshaping it into (n, 2)
+    end = W_SP + 2 * int(cfg[E_NSEG])
+    return row[W_SP:end:2], row[W_SP + 1:end:2]
+
+
+@njit(cache=True, inline="always")
+def _accumulate(row: np.ndarray, cfg: np.ndarray, p: np.ndarray) -> None:
+    """Running metrics at one physics sample (``p``: the plant's part of ``cfg``).
+
+    It indexes the row directly rather than through views of its parts: at every physics
+    sample of every env, the views' bounds arithmetic was a measurable part of the sample."""
+    times, jumps = _setpoint_steps(row, cfg)
+    t = row[W_Y + Y_TIME]
+    v_bar = setpoint_sum(t, times, jumps, row[W_SPOFF], cfg[E_TAU])
+    tension = row[W_Y + Y_TENSION]
+    row[W_ACC + A_SUM_EV] += abs(row[W_S + S_XBD] - v_bar)
+    row[W_ACC + A_SUM_EZ] += abs(row[W_Y + Y_ZU] - p[P_H] - row[W_ZREF])
+    row[W_ACC + A_N] += 1.0
+    row[W_ACC + A_MIN_T] = min(row[W_ACC + A_MIN_T], tension)
+    row[W_ACC + A_MAX_T] = max(row[W_ACC + A_MAX_T], tension)
+    row[W_ACC + A_MIN_IMM] = min(row[W_ACC + A_MIN_IMM], row[W_Y + Y_VIM] / p[P_VOL])
 
 
 @njit(cache=True)
@@ -318,7 +327,7 @@ def reset_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, obs: np.ndarr
         acc[A_MAX_T] = -np.inf
         acc[A_MIN_IMM] = np.inf
         plant_outputs(row[W_S:W_S + N_STATE], p, waves[b], row[W_CUR], row[W_Y:W_Y + N_OUTPUTS])
-        _accumulate(row, cfg)
+        _accumulate(row, cfg, p)
         _observe(row, cfg, waves[b], obs[b])
         out[b, :] = 0.0
         _fill_info(row, cfg, out[b])
@@ -396,29 +405,28 @@ def _torque_command(row: np.ndarray, cfg: np.ndarray, g: np.ndarray) -> float:
 
 
 @njit(cache=True, inline="always")
-def _sample(row: np.ndarray, cfg: np.ndarray, worst_taut: float, worst_hang: float,
-            worst_fly: float, worst_uav: float, u1_prev: float, u1_sum: float) -> tuple:
+def _sample(row: np.ndarray, cfg: np.ndarray, p: np.ndarray, worst_taut: float,
+            worst_hang: float, worst_fly: float, worst_uav: float, u1_prev: float,
+            u1_sum: float) -> tuple:
     """One physics sample of a row's control step: energy and running metrics, and the
-    constraint margins' minima over the step. Returns the updated ``(worst_taut, worst_hang,
-    worst_fly, worst_uav, u1_prev, u1_sum)``."""
-    p = cfg[E_P0:E_P0 + N_PLANT_PARAMS]
-    s = row[W_S:W_S + N_STATE]
-    y = row[W_Y:W_Y + N_OUTPUTS]
-    acc = row[W_ACC:W_ACC + N_ACC]
-    acc[A_ENERGY] += 0.5 * (u1_prev + y[Y_U1]) * p[P_DT]
-    _accumulate(row, cfg)
-    tension = y[Y_TENSION]
-    imm = y[Y_VIM] / p[P_VOL]
+    constraint margins' minima over the step (``p``: the plant's part of ``cfg``, sliced once
+    per step by the caller). Returns the updated ``(worst_taut, worst_hang, worst_fly,
+    worst_uav, u1_prev, u1_sum)``."""
+    u1 = row[W_Y + Y_U1]
+    row[W_ACC + A_ENERGY] += 0.5 * (u1_prev + u1) * p[P_DT]
+    _accumulate(row, cfg, p)
+    tension = row[W_Y + Y_TENSION]
+    imm = row[W_Y + Y_VIM] / p[P_VOL]
     worst_taut = min(worst_taut, taut_cable_margin(tension, cfg[E_T_FLOOR]))
     if p[P_CABLE_ELASTIC] > 0.5:
         # the tension at the UAV stays positive on a slack cable (the cable's weight): its
         # own force is what tells slack
-        worst_taut = min(worst_taut, y[Y_AXIAL])
-    worst_hang = min(worst_hang, hanging_margin(tension, s[S_AL], p),
+        worst_taut = min(worst_taut, row[W_Y + Y_AXIAL])
+    worst_hang = min(worst_hang, hanging_margin(tension, row[W_S + S_AL], p),
                      imm - cfg[E_HANG_IMM] if cfg[E_HANG_IMM] > 0.0 else np.inf)
     worst_fly = min(worst_fly, fly_over_margin(imm, cfg[E_IMM_FLOOR]))
-    worst_uav = min(worst_uav, y[Y_ZU] - y[Y_ZETA_U] - cfg[E_CLEAR_FLOOR])
-    return worst_taut, worst_hang, worst_fly, worst_uav, y[Y_U1], u1_sum + y[Y_U1]
+    worst_uav = min(worst_uav, row[W_Y + Y_ZU] - row[W_Y + Y_ZETA_U] - cfg[E_CLEAR_FLOOR])
+    return worst_taut, worst_hang, worst_fly, worst_uav, u1, u1_sum + u1
 
 
 @njit(cache=True, error_model="numpy")
@@ -442,7 +450,8 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.nd
         if not (_finite(s) and _finite(y)):
             failed = True
             break
-        wt, wh, wf, wu, u1_prev, u1_sum = _sample(row, cfg, wt, wh, wf, wu, u1_prev, u1_sum)
+        wt, wh, wf, wu, u1_prev, u1_sum = _sample(row, cfg, p, wt, wh, wf, wu, u1_prev,
+                                                  u1_sum)
     _finish_row(row, cfg, waves, action, obs, out, failed, wt, wh, wf, wu, u1_sum)
 
 
@@ -511,7 +520,7 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
                 active[b] = False
                 continue
             (track[0, b], track[1, b], track[2, b], track[3, b], track[4, b],
-             track[5, b]) = _sample(ws[b], cfg, track[0, b], track[1, b], track[2, b],
+             track[5, b]) = _sample(ws[b], cfg, p, track[0, b], track[1, b], track[2, b],
                                     track[3, b], track[4, b], track[5, b])
     for b in range(nb):
         if mask[b]:
@@ -609,6 +618,16 @@ def first_invalid_action(actions: np.ndarray, mask: np.ndarray) -> int:
     return -1
 
 
+@njit(cache=True)
+def _count_ended(out: np.ndarray, mask: np.ndarray) -> int:
+    # rows of the mask whose episode the last step ended
+    n = 0
+    for b in range(out.shape[0]):
+        if mask[b] and (out[b, O_TERMINATED] > 0.5 or out[b, O_TRUNCATED] > 0.5):
+            n += 1
+    return n
+
+
 def work_buffers(n_rows: int) -> tuple[np.ndarray, np.ndarray]:
     """The float and flag buffers :func:`step_rows` works in, for ``n_rows`` rows: allocated
     once by the env, not at every step."""
@@ -618,23 +637,25 @@ def work_buffers(n_rows: int) -> tuple[np.ndarray, np.ndarray]:
 @njit(cache=True)
 def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
               obs: np.ndarray, out: np.ndarray, mask: np.ndarray, work: np.ndarray,
-              flags: np.ndarray) -> int:
+              flags: np.ndarray) -> tuple[int, int]:
     """One control step of the rows where ``mask`` is set, under normalised ``actions``
     (B, 2), clipped in place; ``work, flags`` from :func:`work_buffers`. The rows go in blocks
     of :data:`uavbuoy_gym.plant_batch.BLOCK_WIDTH`, the widest the widened plant step takes.
 
-    Returns -1, or, without stepping anything, the first row whose action is not finite.
+    Returns ``(bad, ended)``: ``bad`` is -1, or, without stepping anything, the first row
+    whose action is not finite; ``ended`` is how many of the stepped rows ended their episode
+    (terminated or truncated), so that the callers test one integer, not two columns.
     """
     bad = first_invalid_action(actions, mask)
     if bad >= 0:
-        return bad
+        return bad, 0
     n = ws.shape[0]
     per_row = work.shape[0] // n
     for lo in range(0, n, BLOCK_WIDTH):
         hi = min(lo + BLOCK_WIDTH, n)
         _step_any(ws[lo:hi], cfg, waves[lo:hi], actions[lo:hi], obs[lo:hi], out[lo:hi],
                   mask[lo:hi], work[lo * per_row:hi * per_row], flags[2 * lo:2 * hi])
-    return -1
+    return -1, _count_ended(out, mask)
 
 
 def parallel_blocks(n_rows: int, n_threads: int) -> int:
@@ -646,12 +667,12 @@ def parallel_blocks(n_rows: int, n_threads: int) -> int:
 @njit(cache=True, parallel=True)
 def step_rows_parallel(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
                        obs: np.ndarray, out: np.ndarray, mask: np.ndarray,
-                       work: np.ndarray, flags: np.ndarray, nblocks: int) -> int:
+                       work: np.ndarray, flags: np.ndarray, nblocks: int) -> tuple[int, int]:
     """:func:`step_rows` with the rows cut into ``nblocks`` blocks spread over threads
     (:func:`parallel_blocks`)."""
     bad = first_invalid_action(actions, mask)
     if bad >= 0:
-        return bad
+        return bad, 0
     n = ws.shape[0]
     per_row = work.shape[0] // n
     for i in prange(nblocks):
@@ -659,4 +680,4 @@ def step_rows_parallel(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actio
         hi = (i + 1) * n // nblocks
         _step_any(ws[lo:hi], cfg, waves[lo:hi], actions[lo:hi], obs[lo:hi], out[lo:hi],
                   mask[lo:hi], work[lo * per_row:hi * per_row], flags[2 * lo:2 * hi])
-    return -1
+    return -1, _count_ended(out, mask)

@@ -75,6 +75,9 @@ class UAVBuoyVectorEnv(VectorEnv):
          self._flags) = model.workspace(num_envs)
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
         self._autoreset = np.zeros(num_envs, dtype=np.bool_)
+        self._n_autoreset = 0  # how many of them are set
+        #: how many envs ended an episode (terminated or truncated) in the last step
+        self.n_ended = 0
         self._all = np.ones(num_envs, dtype=np.bool_)
         # the envs that started a new episode in the last step, and what they drew
         self._resetting = np.zeros(num_envs, dtype=np.bool_)
@@ -150,6 +153,8 @@ class UAVBuoyVectorEnv(VectorEnv):
         if self._reference is not None:
             self._update_reference(self._all)
         self._autoreset[:] = False
+        self._n_autoreset = 0
+        self.n_ended = 0
         infos = self._infos(self._all, np.zeros(self.num_envs, bool), np.zeros(self.num_envs, bool))
         self._add_episode_infos(infos, self._all, episodes)
         return self._obs.copy(), infos
@@ -174,20 +179,26 @@ class UAVBuoyVectorEnv(VectorEnv):
         resetting = self._autoreset
         # envs whose episode ended last step start a new one instead of stepping (NEXT_STEP
         # autoreset); same-step adapters restart them themselves, so usually none is pending
-        pending = bool(resetting.any())
+        pending = self._n_autoreset > 0
         stepping = ~resetting if pending else self._all
         if self._blocks:
-            bad = core.step_rows_parallel(self._ws, self.model.cfg_vec, self._waves, self._act,
-                                          self._obs, self._out, stepping, self._work,
-                                          self._flags, self._blocks)
+            bad, ended = core.step_rows_parallel(self._ws, self.model.cfg_vec, self._waves,
+                                                 self._act, self._obs, self._out, stepping,
+                                                 self._work, self._flags, self._blocks)
         else:
-            bad = core.step_rows(self._ws, self.model.cfg_vec, self._waves, self._act,
-                                 self._obs, self._out, stepping, self._work, self._flags)
+            bad, ended = core.step_rows(self._ws, self.model.cfg_vec, self._waves, self._act,
+                                        self._obs, self._out, stepping, self._work, self._flags)
         if bad >= 0:
             raise ValueError(f"actions[{bad}] contains NaN or inf: {self._act[bad].tolist()}")
-        terminated = self._out[:, core.O_TERMINATED] > 0.5
-        truncated = self._out[:, core.O_TRUNCATED] > 0.5
         rewards = self._out[:, core.O_REWARD].copy()
+        if ended or pending:
+            terminated = self._out[:, core.O_TERMINATED] > 0.5
+            truncated = self._out[:, core.O_TRUNCATED] > 0.5
+        else:
+            # the usual step (no episode ended, none started): the kernel's count spares
+            # reading the two columns, which in a training loop costs more than the zeros
+            terminated = np.zeros(self.num_envs, dtype=np.bool_)
+            truncated = np.zeros(self.num_envs, dtype=np.bool_)
         if pending:
             resetting = resetting.copy()
             self._episodes = self._start_episodes(resetting, None)
@@ -197,10 +208,17 @@ class UAVBuoyVectorEnv(VectorEnv):
         else:
             self._episodes = []
         self._resetting = resetting
-        done = terminated | truncated
+        self.n_ended = ended
+        if ended:
+            done = terminated | truncated
+            self._autoreset = done
+        elif pending:
+            done = self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
+        else:
+            done = self._autoreset  # all False, as it was
+        self._n_autoreset = ended
         if self._reference is not None:
             self._update_reference(~done)
-        self._autoreset = done
         return self._obs.copy(), rewards, terminated, truncated
 
     def step_outputs(self, key: str) -> np.ndarray:
@@ -226,6 +244,7 @@ class UAVBuoyVectorEnv(VectorEnv):
             if self._reference is not None:
                 self._update_reference(rows)
             self._autoreset[rows] = False
+            self._n_autoreset = int(np.count_nonzero(self._autoreset))
         return self._obs.copy()
 
     # --- infos -------------------------------------------------------------------------------
