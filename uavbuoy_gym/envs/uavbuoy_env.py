@@ -206,13 +206,13 @@ class UAVBuoyEnv(gym.Env):
             self._act[0] = action
         except (ValueError, TypeError):
             raise ValueError(f"action must be 2 numbers, got {action!r}") from None
-        bad, ended = core.step_rows(self._ws, self._cfg_vec, self._waves, self._act, self._obs,
-                                    self._out, self._mask, self._work, self._flags)
+        bad, _ = core.step_rows(self._ws, self._cfg_vec, self._waves, self._act, self._obs,
+                                self._out, self._mask, self._work, self._flags)
         if bad >= 0:
             raise ValueError(f"action contains NaN or inf: {np.asarray(action).tolist()}")
         values = self._out[0].tolist()  # Python floats: cheaper to read than array items
-        terminated = ended > 0 and values[core.O_TERMINATED] > 0.5
-        truncated = ended > 0 and values[core.O_TRUNCATED] > 0.5
+        terminated = values[core.O_TERMINATED] > 0.5
+        truncated = values[core.O_TRUNCATED] > 0.5
         if values[core.O_REASON] == core.R_NUMERIC:
             self._obs[0] = self._last_obs
             self._last_obs = self._last_obs.copy()
