@@ -49,7 +49,7 @@ from uavbuoy_gym.layout import (
     P_WIND_ON,
 )
 
-__all__ = ["cable_tension", "elastic_accelerations", "elevation"]
+__all__ = ["cable_tension", "elastic_accelerations", "elevation", "elevation_acceleration"]
 
 
 @njit(cache=True, inline="always")
@@ -71,6 +71,15 @@ def elevation(dx: float, dz: float, dvx: float, dvz: float) -> tuple[float, floa
     """Cable elevation alpha = atan2(dz, dx) (rad) and its rate (rad/s) for the UAV-minus-buoy
     offset and relative velocity."""
     return math.atan2(dz, dx), (dx * dvz - dz * dvx) / (dx * dx + dz * dz)
+
+
+@njit(cache=True, inline="always")
+def elevation_acceleration(dx: float, dz: float, dax: float, daz: float, r: float, rd: float,
+                           ald: float) -> float:
+    """alpha'' (rad/s^2) from the UAV-minus-buoy offset ``dx, dz`` (m) and relative
+    acceleration ``dax, daz`` (m/s^2), the length r (m), its rate r' (m/s) and alpha' (rad/s):
+    (dx a_z - dz a_x) / r^2 - 2 r' alpha' / r."""
+    return (dx * daz - dz * dax) / (r * r) - 2.0 * rd * ald / r
 
 
 @njit(cache=True, inline="always")

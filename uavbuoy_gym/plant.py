@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from uavbuoy_gym.cable import elastic_accelerations, elevation
+from uavbuoy_gym.cable import elastic_accelerations, elevation, elevation_acceleration
 from uavbuoy_gym.dynamics import accelerations, tension_radial, uav_drag
 from uavbuoy_gym.elementary import exp, fmax, fmin, select, sincos
 from uavbuoy_gym.hydro import buoy_pitch_sincos, immersion
@@ -240,8 +240,7 @@ def _elastic_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: f
     dx, dz = xu - s[S_XB], zu - s[S_ZB]
     y[Y_XBDD] = xbdd
     y[Y_ZBDD] = zbdd
-    # alpha'' from the relative acceleration: (dx a_z - dz a_x) / r^2 - 2 r' alpha' / r
-    y[Y_ALDD] = (dx * (zudd - zbdd) - dz * (xudd - xbdd)) / (r * r) - 2.0 * rd * s[S_ALD] / r
+    y[Y_ALDD] = elevation_acceleration(dx, dz, xudd - xbdd, zudd - zbdd, r, rd, s[S_ALD])
     y[Y_THDD] = d[4]
     y[Y_U1] = d[5]
     y[Y_U2] = d[6]
@@ -357,14 +356,32 @@ def _elastic_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: f
             k1 = _lag_rates(x, tau, u1c, u2c, y1, y2, t0, p, waves, current)
         x_new = _rk4_elastic(x, k1, tau, h, u1c, u2c, y1, y2, t0, p, waves, current)
         if _stretched(x_new, length) != _stretched(x, length):
-            hf = h / CABLE_REFINE
-            x_new = _rk4_elastic(x, k1, tau, hf, u1c, u2c, y1, y2, t0, p, waves, current)
-            for i in range(1, CABLE_REFINE):
-                ti = tau + i * hf
-                ki = _lag_rates(x_new, ti, u1c, u2c, y1, y2, t0, p, waves, current)
-                x_new = _rk4_elastic(x_new, ki, ti, hf, u1c, u2c, y1, y2, t0, p, waves,
-                                     current)
+            x_new = refined_substep(x, k1, tau, h, u1c, u2c, y1, y2, t0, p, waves, current)
         x = x_new
+    store_elastic_state(s, x)
+
+
+@njit(cache=True, inline="always")
+def refined_substep(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float,
+                    y1: float, y2: float, t0: float, p: np.ndarray, waves: np.ndarray,
+                    current: float) -> tuple:
+    """The RK4 substep of length h from ``x`` (rates ``k1``) at tau after the step start t0
+    that takes the cable across r = l, taken again in CABLE_REFINE pieces; ``y1, y2`` are the
+    lag outputs at t0. Inline in the single-state step (a call there cost it 3 %); the
+    batched step calls it through a compiled wrapper, one copy for all its envs."""
+    hf = h / CABLE_REFINE
+    x_new = _rk4_elastic(x, k1, tau, hf, u1c, u2c, y1, y2, t0, p, waves, current)
+    for i in range(1, CABLE_REFINE):
+        ti = tau + i * hf
+        ki = _lag_rates(x_new, ti, u1c, u2c, y1, y2, t0, p, waves, current)
+        x_new = _rk4_elastic(x_new, ki, ti, hf, u1c, u2c, y1, y2, t0, p, waves, current)
+    return x_new
+
+
+@njit(cache=True, inline="always")
+def store_elastic_state(s: np.ndarray, x: tuple) -> None:
+    """Write the elastic RK4 state ``x`` (x_b, z_b, x_u, z_u, their rates, theta_u, omega_u)
+    into ``s``, with the elevation alpha and its rate it implies."""
     s[S_XB], s[S_ZB], s[S_XU], s[S_ZU] = x[0], x[1], x[2], x[3]
     s[S_XBD], s[S_ZBD], s[S_XUD], s[S_ZUD] = x[4], x[5], x[6], x[7]
     s[S_TH], s[S_OM] = x[8], x[9]

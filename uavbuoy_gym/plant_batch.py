@@ -20,7 +20,8 @@ stage times is taken in a loop of its own: its gust sines, behind a branch, made
 loop look dearer than the scalar one to LLVM's cost model.
 
 The few parts that are not straight-line run per env after the widened loops: a substep whose
-cable crosses r = l is taken again in pieces by the single-state code, and the outputs' angles
+cable crosses r = l is taken again in pieces by the single-state code
+(:func:`uavbuoy_gym.plant.refined_substep`), and the outputs' angles
 (atan, asin, atan2) come from the C library. The rigid cable and forward Euler (the paper's
 model), and blocks of fewer than :data:`MIN_ROWS` envs, take the single-state step env by env.
 
@@ -39,7 +40,7 @@ import math
 import numpy as np
 from numba import njit
 
-from uavbuoy_gym.cable import elastic_accelerations, elevation
+from uavbuoy_gym.cable import elastic_accelerations, elevation_acceleration
 from uavbuoy_gym.elementary import exp, fmin
 from uavbuoy_gym.layout import (
     N_OUTPUTS,
@@ -50,7 +51,6 @@ from uavbuoy_gym.layout import (
     P_HB,
     P_L,
     P_TM,
-    S_AL,
     S_ALD,
     S_K,
     S_M1X,
@@ -94,14 +94,13 @@ from uavbuoy_gym.layout import (
     Y_ZUDD,
 )
 from uavbuoy_gym.plant import (
-    CABLE_REFINE,
     _finish_step,
-    _lag_rates,
-    _rk4_elastic,
     _stretched,
     buoy_terms,
     plant_advance,
     plant_outputs,
+    refined_substep,
+    store_elastic_state,
 )
 from uavbuoy_gym.sea import (
     WAVE_AMPLITUDE,
@@ -400,26 +399,15 @@ def _elastic_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray
     for b in range(nb):
         if not active[b]:
             continue
-        s = S[b]
-        x = _column(w, _X, b)
-        s[S_XB], s[S_ZB], s[S_XU], s[S_ZU] = x[0], x[1], x[2], x[3]
-        s[S_XBD], s[S_ZBD], s[S_XUD], s[S_ZUD] = x[4], x[5], x[6], x[7]
-        s[S_TH], s[S_OM] = x[8], x[9]
-        s[S_AL], s[S_ALD] = elevation(x[2] - x[0], x[3] - x[1], x[6] - x[4], x[7] - x[5])
-        _finish_step(s, p, u1c[b], u2c[b], Y[b])
+        store_elastic_state(S[b], _column(w, _X, b))
+        _finish_step(S[b], p, u1c[b], u2c[b], Y[b])
 
 
 @njit(cache=True)
 def _refined(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float, y1: float,
              y2: float, t0: float, p: np.ndarray, waves: np.ndarray, current: float) -> tuple:
-    # the substep of plant._elastic_advance that takes the cable across r = l, in pieces
-    hf = h / CABLE_REFINE
-    x_new = _rk4_elastic(x, k1, tau, hf, u1c, u2c, y1, y2, t0, p, waves, current)
-    for i in range(1, CABLE_REFINE):
-        ti = tau + i * hf
-        ki = _lag_rates(x_new, ti, u1c, u2c, y1, y2, t0, p, waves, current)
-        x_new = _rk4_elastic(x_new, ki, ti, hf, u1c, u2c, y1, y2, t0, p, waves, current)
-    return x_new
+    # plant.refined_substep, compiled once here rather than inlined into the env loop
+    return refined_substep(x, k1, tau, h, u1c, u2c, y1, y2, t0, p, waves, current)
 
 
 @njit(cache=True)
@@ -493,8 +481,8 @@ def _elastic_outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, n_compone
         dx, dz = xu - xb, zu - zb
         w[_OUT + Y_XBDD * _W + b] = xbdd
         w[_OUT + Y_ZBDD * _W + b] = zbdd
-        w[_OUT + Y_ALDD * _W + b] = ((dx * (zudd - zbdd) - dz * (xudd - xbdd)) / (r * r)
-                                     - 2.0 * rd * w[_OUT + Y_ALDD * _W + b] / r)
+        w[_OUT + Y_ALDD * _W + b] = elevation_acceleration(
+            dx, dz, xudd - xbdd, zudd - zbdd, r, rd, w[_OUT + Y_ALDD * _W + b])
         w[_OUT + Y_THDD * _W + b] = thdd
         w[_OUT + Y_U1 * _W + b] = u1
         w[_OUT + Y_U2 * _W + b] = u2

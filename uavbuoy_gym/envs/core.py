@@ -650,11 +650,10 @@ def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
     if bad >= 0:
         return bad, 0
     n = ws.shape[0]
-    per_row = work.shape[0] // n
     for lo in range(0, n, BLOCK_WIDTH):
         hi = min(lo + BLOCK_WIDTH, n)
         _step_any(ws[lo:hi], cfg, waves[lo:hi], actions[lo:hi], obs[lo:hi], out[lo:hi],
-                  mask[lo:hi], work[lo * per_row:hi * per_row], flags[2 * lo:2 * hi])
+                  mask[lo:hi], work[lo * _WORK_ROWS:hi * _WORK_ROWS], flags[2 * lo:2 * hi])
     return -1, _count_ended(out, mask)
 
 
@@ -674,10 +673,9 @@ def step_rows_parallel(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actio
     if bad >= 0:
         return bad, 0
     n = ws.shape[0]
-    per_row = work.shape[0] // n
     for i in prange(nblocks):
         lo = i * n // nblocks
         hi = (i + 1) * n // nblocks
         _step_any(ws[lo:hi], cfg, waves[lo:hi], actions[lo:hi], obs[lo:hi], out[lo:hi],
-                  mask[lo:hi], work[lo * per_row:hi * per_row], flags[2 * lo:2 * hi])
+                  mask[lo:hi], work[lo * _WORK_ROWS:hi * _WORK_ROWS], flags[2 * lo:2 * hi])
     return -1, _count_ended(out, mask)

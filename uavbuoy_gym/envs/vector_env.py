@@ -194,29 +194,25 @@ class UAVBuoyVectorEnv(VectorEnv):
         if ended or pending:
             terminated = self._out[:, core.O_TERMINATED] > 0.5
             truncated = self._out[:, core.O_TRUNCATED] > 0.5
+            if pending:
+                resetting = resetting.copy()
+                self._episodes = self._start_episodes(resetting, None)
+                terminated[resetting] = False
+                truncated[resetting] = False
+                rewards[resetting] = 0.0
+            else:
+                self._episodes = []
+            done = self._autoreset = terminated | truncated
         else:
             # the usual step (no episode ended, none started): the kernel's count spares
-            # reading the two columns, which in a training loop costs more than the zeros
+            # reading the two columns, which in a training loop costs more than the zeros;
+            # the autoreset mask stays all False
             terminated = np.zeros(self.num_envs, dtype=np.bool_)
             truncated = np.zeros(self.num_envs, dtype=np.bool_)
-        if pending:
-            resetting = resetting.copy()
-            self._episodes = self._start_episodes(resetting, None)
-            terminated[resetting] = False
-            truncated[resetting] = False
-            rewards[resetting] = 0.0
-        else:
             self._episodes = []
+            done = self._autoreset
         self._resetting = resetting
-        self.n_ended = ended
-        if ended:
-            done = terminated | truncated
-            self._autoreset = done
-        elif pending:
-            done = self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
-        else:
-            done = self._autoreset  # all False, as it was
-        self._n_autoreset = ended
+        self.n_ended = self._n_autoreset = ended
         if self._reference is not None:
             self._update_reference(~done)
         return self._obs.copy(), rewards, terminated, truncated
