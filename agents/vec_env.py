@@ -3,12 +3,14 @@ it and SB3's own ``DummyVecEnv``/``SubprocVecEnv`` of the single env."""
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecMonitor
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 import uavbuoy_gym
 from uavbuoy_gym.envs.vector_env import UAVBuoyVectorEnv
@@ -34,10 +36,19 @@ class NativeVecEnv(VecEnv):
     Per-step infos carry ``cost``; the step that ends an episode adds ``is_success`` and
     ``termination_reason``. ``threads=None`` steps on numba's threads from
     :data:`TRAINING_PARALLEL_THRESHOLD` envs on.
+
+    With ``episode_statistics`` (the default) it is its own ``VecMonitor``: the step that
+    ends an episode also carries ``info["episode"] = {"r": return, "l": length, "t": seconds
+    since the adapter was made}``, as SB3's ``VecMonitor`` writes it, and ``env_is_wrapped``
+    answers True for SB3's ``Monitor`` (so ``evaluate_policy`` reads those entries). The
+    kernel sums the rewards and counts the steps as it goes, in float64 where ``VecMonitor``
+    sums the float32 rewards in float32; in a PPO loop of 8 envs ``VecMonitor``'s Python per
+    step was about a tenth of the env's time. For a ``monitor.csv``, pass
+    ``episode_statistics=False`` and wrap it in ``VecMonitor(filename=...)``.
     """
 
     def __init__(self, num_envs: int, seed: int | None = None, threads: bool | None = None,
-                 **env_kwargs: Any) -> None:
+                 episode_statistics: bool = True, **env_kwargs: Any) -> None:
         if threads is None:
             threads = num_envs >= TRAINING_PARALLEL_THRESHOLD
         self.venv = UAVBuoyVectorEnv(num_envs, threads=threads, **env_kwargs)
@@ -45,6 +56,8 @@ class NativeVecEnv(VecEnv):
                          self.venv.single_action_space)
         self._actions: np.ndarray | None = None
         self._first_seed = seed
+        self.episode_statistics = episode_statistics
+        self.t_start = time.time()
 
     def reset(self) -> np.ndarray:
         seeds = self._seeds if any(s is not None for s in self._seeds) else None
@@ -70,7 +83,13 @@ class NativeVecEnv(VecEnv):
         if ended:
             success = self.venv.successes(dones, terminated)
             reasons = self.venv.termination_reasons(terminated)
-            for i in np.flatnonzero(dones):
+            rows = np.flatnonzero(dones)
+            if self.episode_statistics:
+                returns, lengths = self.venv.episode_statistics(rows)
+                t = round(time.time() - self.t_start, 6)
+                for i, r, n in zip(rows, returns.tolist(), lengths.tolist(), strict=True):
+                    infos[i]["episode"] = {"r": r, "l": n, "t": t}
+            for i in rows:
                 infos[i]["terminal_observation"] = obs[i].copy()
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
                 infos[i]["is_success"] = bool(success[i])
@@ -93,7 +112,9 @@ class NativeVecEnv(VecEnv):
         return [method(*method_args, **method_kwargs) for _ in self._indices(indices)]
 
     def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
-        return [False for _ in self._indices(indices)]
+        # its episode statistics are Monitor's, which evaluate_policy asks for
+        wrapped = self.episode_statistics and issubclass(wrapper_class, Monitor)
+        return [wrapped for _ in self._indices(indices)]
 
     def _indices(self, indices: Any) -> Sequence[int]:
         if indices is None:
@@ -105,14 +126,15 @@ class NativeVecEnv(VecEnv):
 
 def make_sb3_vec_env(kind: str, n_envs: int, seed: int = 0,
                      env_kwargs: dict[str, Any] | None = None) -> VecEnv:
-    """An SB3 vec env of ``UAVBuoy-v0`` with episode statistics (``VecMonitor`` or ``Monitor``).
+    """An SB3 vec env of ``UAVBuoy-v0`` with episode statistics (the native adapter's own, or
+    SB3's ``Monitor`` around each single env).
 
     ``kind``: ``native`` (the batched env), ``dummy`` or ``subproc`` (SB3's wrappers of
     ``n_envs`` single envs).
     """
     env_kwargs = dict(env_kwargs or {})
     if kind == "native":
-        return VecMonitor(NativeVecEnv(n_envs, seed=seed, **env_kwargs))
+        return NativeVecEnv(n_envs, seed=seed, **env_kwargs)
     if kind in ("dummy", "subproc"):
         cls = DummyVecEnv if kind == "dummy" else SubprocVecEnv
         return make_vec_env(uavbuoy_gym.ENV_ID, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs,

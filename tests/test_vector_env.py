@@ -11,6 +11,7 @@ import uavbuoy_gym
 from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.vector_env import UAVBuoyVectorEnv
 from uavbuoy_gym.scenario import ConfigError
+from uavbuoy_gym.sea import WAVE_PHASE
 
 ENV_ID = uavbuoy_gym.ENV_ID
 
@@ -215,3 +216,81 @@ def test_sb3_adapter_infos_match_the_single_env():
     # into its 50-step limit twice, on track
     assert ends[0] == [(k, "slack_cable", False, False) for k in range(120)]
     assert ends[1] == [(49, None, True, True), (99, None, True, True)]
+
+
+def test_sb3_adapter_episode_statistics_are_vec_monitors():
+    """The adapter's own episode statistics: on the step that ends an episode,
+    info["episode"] has VecMonitor's return (the kernel sums in float64, VecMonitor the
+    float32 rewards in float32) and its length, across same-step resets; evaluate_policy takes
+    the adapter as Monitor-wrapped (no warning) and returns those episodes' returns."""
+    pytest.importorskip("stable_baselines3")
+    import warnings
+
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from agents.vec_env import NativeVecEnv, make_sb3_vec_env
+
+    kw = {"episode_duration": 0.5, "max_episode_steps": 25}
+    ours = NativeVecEnv(3, seed=0, **kw)
+    theirs = VecMonitor(NativeVecEnv(3, seed=0, episode_statistics=False, **kw))
+    ours.reset()
+    theirs.reset()
+    rng = np.random.default_rng(0)
+    seen = 0
+    for _ in range(80):
+        act = np.clip(rng.normal([-0.45, 0.0], [0.3, 0.3], (3, 2)), -1, 1)
+        *_, d1, i1 = ours.step(act)
+        *_, d2, i2 = theirs.step(act)
+        assert np.array_equal(d1, d2)
+        for a, b in zip(i1, i2, strict=True):
+            assert ("episode" in a) == ("episode" in b)
+            if "episode" in a:
+                seen += 1
+                assert a["episode"]["l"] == b["episode"]["l"]
+                assert a["episode"]["r"] == pytest.approx(b["episode"]["r"], rel=1e-6, abs=1e-5)
+                assert a["episode"]["t"] >= 0.0
+    assert seen >= 9  # the 25-step limit alone ends three episodes per env
+    assert not any("episode" in i for i in NativeVecEnv(2, seed=0, episode_statistics=False,
+                                                       **kw).step(np.zeros((2, 2)))[3])
+
+    class Towing:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.tile([-0.45, 0.0], (len(obs), 1)), None
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        returns, lengths = evaluate_policy(Towing(), NativeVecEnv(2, seed=0, **kw),
+                                           n_eval_episodes=4, return_episode_rewards=True)
+    assert lengths == [25, 25, 25, 25]
+    direct = NativeVecEnv(2, seed=0, **kw)
+    direct.reset()
+    total = np.zeros(2)
+    for _ in range(25):
+        _, rew, _, _ = direct.step(np.tile([-0.45, 0.0], (2, 1)))
+        total += rew
+    assert sorted(returns[:2]) == pytest.approx(sorted(total), rel=1e-6)
+    # what training gets: the adapter itself, no VecMonitor around it
+    assert type(make_sb3_vec_env("native", 2)) is NativeVecEnv
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"setpoint": "random"}, {"scenario": "irregular_c2"},
+                                    {"random_phases": False}])
+def test_restart_row_writes_what_episode_scenario_and_write_row_write(kwargs):
+    """The same-step restart's shortcut (the scenario's packed sea with the drawn phases, no
+    episode Sea built) draws the same numbers in the same order and writes the same row and
+    sea, bit for bit, as the general path; seas it does not cover take the general path."""
+    venv = UAVBuoyVectorEnv(1, threads=False, **kwargs)
+    model = venv.model
+    shortcut = kwargs in ({}, {"setpoint": "random"})
+    assert (model._phased_sea is not None) == shortcut
+    ws, waves = venv._ws[0].copy(), venv._waves[0].copy()
+    ws_ref, waves_ref = ws.copy(), waves.copy()
+    rng, rng_ref = np.random.default_rng(7), np.random.default_rng(7)
+    for _ in range(4):
+        model.restart_row(ws, waves, rng)
+        model.write_row(ws_ref, waves_ref, model.episode_scenario(rng_ref, {}))
+        assert np.array_equal(ws, ws_ref) and np.array_equal(waves, waves_ref)
+        assert rng.bit_generator.state == rng_ref.bit_generator.state
+    if shortcut:  # the phases are drawn ones, not the scenario's
+        assert not np.array_equal(waves[:, WAVE_PHASE], model.scenario.packed_sea()[:, WAVE_PHASE])

@@ -106,8 +106,9 @@ W_ACC = W_M + N_MEAS
     A_MAX_T,  # maximum tension (N)
     A_GUARDED,  # 1 if the tension guard changed a command in the last step (-)
     A_N_GUARD,  # control steps in which it did (-)
-) = range(16)
-N_ACC = 16
+    A_RETURN,  # sum of the episode's rewards (-)
+) = range(17)
+N_ACC = 17
 W_CUR = W_ACC + N_ACC  # lumped current (m/s)
 W_ZREF = W_CUR + 1  # UAV height reference above the mean level (m)
 W_SPOFF = W_ZREF + 1  # setpoint offset (m/s)
@@ -544,6 +545,7 @@ def _finish_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.
         out[O_TERMINATED] = 1.0
         out[O_REASON] = R_NUMERIC
         out[O_REWARD] = -cfg[E_R_PENALTY]
+        acc[A_RETURN] += out[O_REWARD]
         _fill_info(row, cfg, out)  # the measurements (and the observation) are the last finite ones
         return
     _observe(row, cfg, waves, obs)
@@ -591,6 +593,7 @@ def _finish_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.
         out[O_TRUNCATED] = 1.0
     out[O_REASON] = reason
     out[O_REWARD] = reward
+    acc[A_RETURN] += reward
     out[O_R_V] = r_v
     out[O_R_Z] = r_z
     out[O_R_E] = r_e

@@ -18,7 +18,7 @@ from uavbuoy_gym.feasibility import feasible_speed_range
 from uavbuoy_gym.layout import N_PLANT_PARAMS, N_STATE
 from uavbuoy_gym.plant import initial_state, settle_cable
 from uavbuoy_gym.scenario import ConfigError, Scenario
-from uavbuoy_gym.sea import Sea, WaveComponent
+from uavbuoy_gym.sea import WAVE_PHASE, Sea, WaveComponent
 from uavbuoy_gym.setpoint import SpeedProfile
 
 __all__ = ["EnvModel"]
@@ -59,6 +59,12 @@ class EnvModel:
         # what every episode starts from, whatever it draws: packed once here, not per reset
         self._plant_vec = self.cfg_vec[core.E_P0:core.E_P0 + N_PLANT_PARAMS]
         self._pitch_thrust = self.scenario.initial_pitch_and_thrust()
+        # a regular sea whose episodes draw only their phases: every episode's packed sea is
+        # this one with another phase column (restart_row)
+        self._phased_sea: np.ndarray | None = None
+        if cfg.random_phases and not self.scenario.irregular and self.scenario.n_components:
+            self._phased_sea = self.scenario.packed_sea()
+            self._phased_sea.flags.writeable = False
 
     def _random_speed_range(self) -> tuple[float, float]:
         """``random_setpoint.speed_range`` cut to the speeds the sea state allows with the
@@ -227,11 +233,35 @@ class EnvModel:
             raise ValueError(f"reset options: {len(comps)} components given, this env has {n}")
         return Sea(comps)
 
-    def write_row(self, row: np.ndarray, waves: np.ndarray, sc: Scenario) -> None:
-        """Initial state, setpoint, current and waves of episode ``sc`` into one row."""
+    def restart_row(self, row: np.ndarray, waves: np.ndarray, rng: np.random.Generator) -> None:
+        """``write_row(row, waves, episode_scenario(rng, {}))``, the same draws and the same
+        numbers, for the episodes that same-step autoreset starts without reporting them.
+
+        Where the episodes draw only the phases of a regular sea, the episode's ``Sea`` is not
+        built and packed: its packed form is the scenario's with the drawn phases in their
+        column. The two took more than half of an episode start's 80 us (AMD EPYC, one of
+        about 120 per 3,072 steps in early PPO training).
+        """
+        if self._phased_sea is None:
+            self.write_row(row, waves, self.episode_scenario(rng, {}))
+            return
+        base = self.scenario
+        # episode_scenario's draws, in its order: the phases, then the setpoint
+        phases = rng.uniform(-np.pi, np.pi, base.n_components)
+        profile = self.draw_setpoint(rng) if self.config.setpoint == "random" else base.setpoint
+        episode = copy.copy(base)  # its sea's phases are not the episode's: only packed used
+        object.__setattr__(episode, "setpoint", profile)
+        packed = self._phased_sea.copy()
+        packed[:, WAVE_PHASE] = phases
+        self.write_row(row, waves, episode, packed)
+
+    def write_row(self, row: np.ndarray, waves: np.ndarray, sc: Scenario,
+                  packed: np.ndarray | None = None) -> None:
+        """Initial state, setpoint, current and waves of episode ``sc`` into one row
+        (``packed``: its packed sea, where the caller has it)."""
         # sc is this model's scenario with another sea and setpoint (episode_scenario): the
         # plant, wind and initial pitch are the model's
-        waves[:] = sc.packed_sea()
+        waves[:] = sc.packed_sea() if packed is None else packed
         buoy = sc.initial_buoy(waves)
         q0, qd0 = buoy
         theta0, thrust0 = self._pitch_thrust

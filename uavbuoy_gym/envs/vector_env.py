@@ -105,6 +105,9 @@ class UAVBuoyVectorEnv(VectorEnv):
         for i in np.flatnonzero(rows):
             if self._rngs[i] is None:
                 self._rngs[i], _ = seeding.np_random()
+            if not infos and not options:
+                self.model.restart_row(self._ws[i], self._waves[i], self._rngs[i])
+                continue
             sc = self.model.episode_scenario(self._rngs[i], options or {})
             self.model.write_row(self._ws[i], self._waves[i], sc)
             if infos:
@@ -230,6 +233,13 @@ class UAVBuoyVectorEnv(VectorEnv):
         """``info["is_success"]`` of the last step: set only where an episode ended (``done``)."""
         ok = core.episode_success(self._out, terminated, self.config.success_max_velocity_error)
         return done & ok
+
+    def episode_statistics(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The sum of the rewards (-) and the number of steps (-) of the current episodes of
+        ``rows`` (indices), counted by the kernel: read them on the step that ends an episode,
+        before :meth:`restart` starts the next."""
+        acc = self._ws[rows, core.W_ACC:core.W_ACC + core.N_ACC]
+        return acc[:, core.A_RETURN], acc[:, core.A_STEPS].astype(np.int64)
 
     def restart(self, rows: np.ndarray) -> np.ndarray:
         """Start new episodes now in ``rows`` (bool mask), for same-step autoreset wrappers;
