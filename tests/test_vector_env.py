@@ -251,8 +251,9 @@ def test_sb3_adapter_episode_statistics_are_vec_monitors():
                 assert a["episode"]["r"] == pytest.approx(b["episode"]["r"], rel=1e-6, abs=1e-5)
                 assert a["episode"]["t"] >= 0.0
     assert seen >= 9  # the 25-step limit alone ends three episodes per env
-    assert not any("episode" in i for i in NativeVecEnv(2, seed=0, episode_statistics=False,
-                                                       **kw).step(np.zeros((2, 2)))[3])
+    plain = NativeVecEnv(2, seed=0, episode_statistics=False, **kw)
+    plain.reset()
+    assert not any("episode" in i for _ in range(25) for i in plain.step(np.zeros((2, 2)))[3])
 
     class Towing:
         def predict(self, obs, state=None, episode_start=None, deterministic=True):
@@ -294,3 +295,13 @@ def test_restart_row_writes_what_episode_scenario_and_write_row_write(kwargs):
         assert rng.bit_generator.state == rng_ref.bit_generator.state
     if shortcut:  # the phases are drawn ones, not the scenario's
         assert not np.array_equal(waves[:, WAVE_PHASE], model.scenario.packed_sea()[:, WAVE_PHASE])
+
+
+def test_step_before_reset_is_a_clear_error():
+    """A vector env (and so the SB3 adapter) stepped before its first reset says so, rather
+    than stepping a workspace of zeros (which divides by zero in the kernel)."""
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
+        UAVBuoyVectorEnv(2).step(np.zeros((2, 2)))
+    env = UAVBuoyVectorEnv(2)
+    env.reset(seed=0)
+    assert np.all(np.isfinite(env.step(np.zeros((2, 2)))[0]))

@@ -78,6 +78,7 @@ class UAVBuoyVectorEnv(VectorEnv):
         self._n_autoreset = 0  # how many of them are set
         #: how many envs ended an episode (terminated or truncated) in the last step
         self.n_ended = 0
+        self._was_reset = False
         self._all = np.ones(num_envs, dtype=np.bool_)
         # the envs that started a new episode in the last step, and what they drew
         self._resetting = np.zeros(num_envs, dtype=np.bool_)
@@ -158,6 +159,7 @@ class UAVBuoyVectorEnv(VectorEnv):
         self._autoreset[:] = False
         self._n_autoreset = 0
         self.n_ended = 0
+        self._was_reset = True
         infos = self._infos(self._all, np.zeros(self.num_envs, bool), np.zeros(self.num_envs, bool))
         self._add_episode_infos(infos, self._all, episodes)
         return self._obs.copy(), infos
@@ -174,6 +176,9 @@ class UAVBuoyVectorEnv(VectorEnv):
                                                         np.ndarray]:
         """:meth:`step` without building the infos (for adapters that read only a few
         entries, see :meth:`step_outputs`): observations, rewards, terminated, truncated."""
+        if not self._was_reset:
+            # the workspace holds no state yet: its zeros would divide by zero in the kernel
+            raise RuntimeError("call reset() before step()")
         try:
             self._act[:] = actions
         except (ValueError, TypeError):
