@@ -26,7 +26,7 @@ from uavbuoy_gym.params import PlantParams
 __all__ = ["FSVCPolicy", "PIDPolicy", "ReferencePolicy"]
 
 
-@njit(cache=False)  # a dispatcher argument: see uavbuoy_gym.simulation._run
+@njit(cache=False, error_model="numpy")  # a dispatcher argument: see uavbuoy_gym.simulation._run
 def _batch_law(law, obs, scales, columns, gains, states, out):
     # the measurements and the law of every row in one compiled call: the residual env asks
     # for its reference commands at every step

@@ -17,7 +17,7 @@ from agents.policies import FSVCPolicy, PIDPolicy
 from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import make_config, resolve_scenario
 from uavbuoy_gym.envs.observation import measurement_from_observation
-from uavbuoy_gym.layout import S_ZBD
+from uavbuoy_gym.layout import S_XB, S_XU, S_ZB, S_ZBD, S_ZU
 from uavbuoy_gym.measurements import M_TENSION, M_ZU, M_ZU_REF, M_ZUD
 from uavbuoy_gym.scenario import ConfigError
 
@@ -268,6 +268,54 @@ def test_termination_reasons():
     obs, r, term, trunc, info = u.step(np.zeros(2))
     assert term and info["termination_reason"] == "numerical_failure"
     assert np.all(np.isfinite(obs)) and np.array_equal(obs, obs0)
+
+
+@pytest.mark.parametrize("n_envs", [1, 4])
+def test_a_zero_divisor_ends_the_episode_as_numerical_failure(n_envs):
+    """The UAV put exactly on the buoy (the cable's direction is then 0/0) ends that episode as
+    a numerical failure, in the single env and in the vector env's widened step (4 envs), and
+    leaves the other envs running: every kernel divides under numpy's error model, so a zero
+    divisor gives NaN for the finiteness check, never a ZeroDivisionError out of step()."""
+    from uavbuoy_gym.envs.vector_env import UAVBuoyVectorEnv
+
+    env = gym.make(ENV_ID).unwrapped if n_envs == 1 else UAVBuoyVectorEnv(n_envs, threads=False)
+    env.reset(seed=0)
+    row = env._ws[n_envs - 1]
+    row[core.W_S + S_XU] = row[core.W_S + S_XB]
+    row[core.W_S + S_ZU] = row[core.W_S + S_ZB]
+    if n_envs == 1:
+        _, _, term, _, info = env.step(np.zeros(2, np.float32))
+        assert term and info["termination_reason"] == "numerical_failure"
+        return
+    _, _, term, trunc, infos = env.step(np.zeros((n_envs, 2), np.float32))
+    assert term.tolist() == [False] * (n_envs - 1) + [True] and not trunc.any()
+    assert infos["termination_reason"][-1] == "numerical_failure"
+
+
+def test_every_kernel_divides_under_numpys_error_model():
+    """Each compiled function of both packages states numpy's error model itself (inline ones
+    take their caller's). One that does not inherits the model of whichever caller compiles it
+    first, so that a fresh compile and a cached one could disagree on whether a zero divisor
+    raises ZeroDivisionError or gives the NaN that the env reports as numerical failure (a
+    fresh CI compile raised where the cached kernels had not)."""
+    import importlib
+    import pkgutil
+
+    from numba.core.registry import CPUDispatcher
+
+    import agents
+
+    unstated = []
+    modules = [*pkgutil.walk_packages(uavbuoy_gym.__path__, "uavbuoy_gym."),
+               *pkgutil.walk_packages(agents.__path__, "agents.")]
+    for info in modules:
+        module = importlib.import_module(info.name)
+        for name, obj in vars(module).items():
+            if (isinstance(obj, CPUDispatcher) and obj.py_func.__module__ == info.name
+                    and obj.targetoptions.get("inline") != "always"
+                    and obj.targetoptions.get("error_model") != "numpy"):
+                unstated.append(f"{info.name}.{name}")
+    assert not unstated
 
 
 def test_violations_counted_when_not_terminating():

@@ -32,7 +32,7 @@ def fly_over_margin(immersion: ArrayLike, floor: float) -> ArrayLike:
     return immersion - floor
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def uav_clearance_margin(clearance: ArrayLike, floor: float) -> ArrayLike:
     """Height of the UAV above the surface beneath it, minus a floor (m)."""
     return clearance - floor

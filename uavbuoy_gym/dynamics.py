@@ -156,7 +156,7 @@ def tension_radial(
             - p[P_MU] * (radial_accel + p[P_G] * sincos(alpha)[0]))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tension_buoy_side(
     xdd: float, zdd: float, alpha: float, theta_b: float,
     eta_x: float, eta_z: float, wetted_area: float, p: np.ndarray,

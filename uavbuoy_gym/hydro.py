@@ -37,7 +37,7 @@ from uavbuoy_gym.layout import (
 from uavbuoy_gym.params import PlantParams
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def buoy_pitch(theta_w: float, p: np.ndarray) -> float:
     """Buoy pitch from the wave slope, eq_buoy_tilt_angle, clipped as the model does (rad)."""
     lim = p[P_PITCH_LIMIT]

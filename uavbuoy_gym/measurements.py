@@ -75,7 +75,7 @@ MEAS_INDEX = {name: i for i, (name, _, _) in enumerate(MEASUREMENTS)}
 ) = range(N_MEAS)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def measure(
     s: np.ndarray, y: np.ndarray, p: np.ndarray, current: float,
     v_bar: float, v_bar_rate: float, z_u_ref: float, m: np.ndarray,

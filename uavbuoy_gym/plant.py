@@ -147,7 +147,7 @@ def derivatives(
     return xdd, zdd, add, thdd, u1, u2, v_im, awt, zeta, vwx, vwz, slope, sb
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
                   y: np.ndarray) -> None:
     """Fill ``y`` (layout ``Y_*``) with the algebraic outputs at the state ``s``."""
@@ -226,7 +226,7 @@ def elastic_derivatives(
             tension, r, rd, tension_uav)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _elastic_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
                      y: np.ndarray) -> None:
     dt = p[P_DT]
@@ -306,7 +306,7 @@ def _stretched(x: tuple, length: float) -> bool:
     return dx * dx + dz * dz > length * length
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rk4_elastic(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float,
                  y1: float, y2: float, t0: float, p: np.ndarray, waves: np.ndarray,
                  current: float) -> tuple:
@@ -325,7 +325,7 @@ def _rk4_elastic(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: flo
     return _rk4_combine(x, h / 6.0, k1, k2, k3, k4)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lag_rates(x: tuple, tau: float, u1c: float, u2c: float, y1: float, y2: float,
                t0: float, p: np.ndarray, waves: np.ndarray, current: float) -> tuple:
     a0 = exp(-tau / p[P_TM])
@@ -333,7 +333,7 @@ def _lag_rates(x: tuple, tau: float, u1c: float, u2c: float, y1: float, y2: floa
                           p, waves, current)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _elastic_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
                      u1c: float, u2c: float, y: np.ndarray) -> None:
     # RK4 over P_CABLE_NSUB substeps (the first stage of the first is the outputs'
@@ -388,7 +388,7 @@ def store_elastic_state(s: np.ndarray, x: tuple) -> None:
     s[S_AL], s[S_ALD] = elevation(x[2] - x[0], x[3] - x[1], x[6] - x[4], x[7] - x[5])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plant_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
                   u1c: float, u2c: float, y: np.ndarray) -> None:
     """Advance ``s`` in place from step k to k+1 under the commands ``u1c`` (N), ``u2c`` (N m).
@@ -452,7 +452,7 @@ def plant_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     _finish_step(s, p, u1c, u2c, y)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _finish_step(s: np.ndarray, p: np.ndarray, u1c: float, u2c: float,
                  y: np.ndarray) -> None:
     # rotor lag, backward-difference memories and the step counter, whatever the cable
@@ -504,7 +504,7 @@ def initial_state(
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def settle_cable(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float) -> None:
     """Stretch the elastic cable of an initial state ``s`` to the rigid model's tension.
 
@@ -544,7 +544,7 @@ def settle_cable(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float
     _place_uav(s, xu, zu, vxu, vzu, dt, True)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _place_uav(s: np.ndarray, xu: float, zu: float, vxu: float, vzu: float, dt: float,
                elastic: bool) -> None:
     # the UAV's own states (elastic cable) and the backward-difference memories, chosen so

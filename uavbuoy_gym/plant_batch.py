@@ -199,7 +199,7 @@ def _wave(n: int, column: int) -> int:
     return (R_WAVES + n * WAVE_COLUMNS + column) * _W
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def prepare_seas(waves: np.ndarray, p: np.ndarray, w: np.ndarray) -> None:
     """Copy ``waves`` (B, n, WAVE_COLUMNS) into the scratch array ``w``, env index last, with
     each env's :func:`uavbuoy_gym.sea.crest_height` (with the buoy's half height, as
@@ -403,14 +403,14 @@ def _elastic_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray
         _finish_step(S[b], p, u1c[b], u2c[b], Y[b])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _refined(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float, y1: float,
              y2: float, t0: float, p: np.ndarray, waves: np.ndarray, current: float) -> tuple:
     # plant.refined_substep, compiled once here rather than inlined into the env loop
     return refined_substep(x, k1, tau, h, u1c, u2c, y1, y2, t0, p, waves, current)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
                  current: np.ndarray, u1c: np.ndarray, u2c: np.ndarray, active: np.ndarray,
                  scratch: np.ndarray) -> None:
@@ -424,7 +424,7 @@ def advance_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
             plant_advance(S[b], p, waves[b], current[b], u1c[b], u2c[b], Y[b])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
                  current: np.ndarray, active: np.ndarray, scratch: np.ndarray) -> None:
     """:func:`uavbuoy_gym.plant.plant_outputs` of every active env."""

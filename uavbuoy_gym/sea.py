@@ -110,7 +110,7 @@ def pack_sea(sea: Sea, gravity: float, stokes_height: float) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sea_kinematics(
     waves: np.ndarray, current: float, x: float, z: float, t: float, mean_level: float
 ) -> tuple[float, float, float, float]:

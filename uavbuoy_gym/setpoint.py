@@ -69,14 +69,14 @@ def pack_setpoint(
     return steps, float(added_after + start), float(profile.filter_time_constant)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def setpoint_value(t: float, steps: np.ndarray, offset: float, tau: float) -> float:
     """Filtered reference V-bar(t) (m/s): offset + sum_i jump_i s(t - t_i), with the unit step
     response s(tau') = 1 - (1 + tau'/tau) exp(-tau'/tau) of 1/(tau s + 1)^2."""
     return setpoint_sum(t, steps[:, 0], steps[:, 1], offset, tau)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def setpoint_rate(t: float, steps: np.ndarray, tau: float) -> float:
     """Time derivative of :func:`setpoint_value` (m/s^2)."""
     return setpoint_rate_sum(t, steps[:, 0], steps[:, 1], tau)

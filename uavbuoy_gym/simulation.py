@@ -63,7 +63,7 @@ N_LOG = LOG_VBAR + 1
 
 # not cached: numba's cache index keeps weak references to dispatcher arguments (the law) and
 # fails to save once they are collected
-@njit(cache=False)
+@njit(cache=False, error_model="numpy")
 def _run(law, gains, cstate, s, p, waves, current, sp, sp_offset, sp_tau, zu_ref,
          pitch_gains, n_steps, log):
     y = np.zeros(N_OUTPUTS)

@@ -157,7 +157,7 @@ def fsvc_initial_state() -> np.ndarray:
     return np.zeros(N_FSVC_STATE)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fsvc_law(m: np.ndarray, g: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """One FSVC step: measurement ``m`` -> ``out[0] = u_1c`` (N), ``out[1] = theta_c`` (rad).
 

@@ -74,7 +74,7 @@ def pid_initial_state() -> np.ndarray:
     return np.zeros(N_PID_STATE)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pid_law(m: np.ndarray, g: np.ndarray, cs: np.ndarray, out: np.ndarray) -> None:
     """One PID step: measurement ``m`` -> ``out[0] = u_1c`` (N), ``out[1] = theta_c`` (rad).
 

@@ -189,7 +189,7 @@ def _finite(a: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _observe(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, obs: np.ndarray) -> None:
     """Measurements of the row's current state, then its normalised observation."""
     s = row[W_S:W_S + N_STATE]
@@ -273,7 +273,7 @@ def _accumulate(row: np.ndarray, cfg: np.ndarray, p: np.ndarray) -> None:
     row[W_ACC + A_MIN_IMM] = min(row[W_ACC + A_MIN_IMM], row[W_Y + Y_VIM] / p[P_VOL])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _fill_info(row: np.ndarray, cfg: np.ndarray, out: np.ndarray) -> None:
     m = row[W_M:W_M + N_MEAS]
     y = row[W_Y:W_Y + N_OUTPUTS]
@@ -309,7 +309,7 @@ def _fill_info(row: np.ndarray, cfg: np.ndarray, out: np.ndarray) -> None:
     out[O_N_GUARD] = acc[A_N_GUARD]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reset_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, obs: np.ndarray,
                out: np.ndarray, mask: np.ndarray) -> None:
     """Initialise outputs, metrics and observations of the rows where ``mask`` is set.
@@ -334,7 +334,7 @@ def reset_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, obs: np.ndarr
         _fill_info(row, cfg, out[b])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _commands(row: np.ndarray, cfg: np.ndarray, action: np.ndarray) -> None:
     """Clip the action to [-1, 1] in place and map it to the physical commands in ``row``."""
     a0 = min(max(action[0], -1.0), 1.0)
@@ -456,7 +456,7 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.nd
     _finish_row(row, cfg, waves, action, obs, out, failed, wt, wh, wf, wu, u1_sum)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _step_any(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
               obs: np.ndarray, out: np.ndarray, mask: np.ndarray, work: np.ndarray,
               flags: np.ndarray) -> None:
@@ -609,7 +609,7 @@ def _finish_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.
     _fill_info(row, cfg, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def first_invalid_action(actions: np.ndarray, mask: np.ndarray) -> int:
     """Index of the first row of ``actions`` (among ``mask``) with a NaN or inf, or -1."""
     for b in range(actions.shape[0]):
@@ -621,7 +621,7 @@ def first_invalid_action(actions: np.ndarray, mask: np.ndarray) -> int:
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _count_ended(out: np.ndarray, mask: np.ndarray) -> int:
     # rows of the mask whose episode the last step ended
     n = 0
@@ -637,7 +637,7 @@ def work_buffers(n_rows: int) -> tuple[np.ndarray, np.ndarray]:
     return np.zeros(n_rows * _WORK_ROWS), np.zeros(2 * n_rows, dtype=np.bool_)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
               obs: np.ndarray, out: np.ndarray, mask: np.ndarray, work: np.ndarray,
               flags: np.ndarray) -> tuple[int, int]:
@@ -666,7 +666,7 @@ def parallel_blocks(n_rows: int, n_threads: int) -> int:
     return max(min(n_threads, n_rows), -(-n_rows // BLOCK_WIDTH))
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def step_rows_parallel(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
                        obs: np.ndarray, out: np.ndarray, mask: np.ndarray,
                        work: np.ndarray, flags: np.ndarray, nblocks: int) -> tuple[int, int]:

@@ -136,7 +136,7 @@ def measurement_columns(index: dict[str, int]) -> np.ndarray:
     return cols
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fill_measurements(obs: np.ndarray, scales: np.ndarray, columns: np.ndarray,
                       m: np.ndarray) -> None:
     """The measurement vector ``m`` (``N_MEAS``, SI units) that a reference policy reads,
