@@ -305,17 +305,22 @@ def test_every_kernel_divides_under_numpys_error_model():
 
     import agents
 
-    unstated = []
+    unstated, checked = [], 0
     modules = [*pkgutil.walk_packages(uavbuoy_gym.__path__, "uavbuoy_gym."),
                *pkgutil.walk_packages(agents.__path__, "agents.")]
     for info in modules:
-        module = importlib.import_module(info.name)
+        try:
+            module = importlib.import_module(info.name)
+        except ImportError:  # an optional extra that is not installed: nothing of it runs
+            continue
         for name, obj in vars(module).items():
             if (isinstance(obj, CPUDispatcher) and obj.py_func.__module__ == info.name
-                    and obj.targetoptions.get("inline") != "always"
-                    and obj.targetoptions.get("error_model") != "numpy"):
-                unstated.append(f"{info.name}.{name}")
+                    and obj.targetoptions.get("inline") != "always"):
+                checked += 1
+                if obj.targetoptions.get("error_model") != "numpy":
+                    unstated.append(f"{info.name}.{name}")
     assert not unstated
+    assert checked >= 35  # the plant, the batched step, the env kernels, the laws (39 now)
 
 
 def test_violations_counted_when_not_terminating():
