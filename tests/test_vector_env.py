@@ -299,7 +299,7 @@ def test_restart_row_writes_what_episode_scenario_and_write_row_write(kwargs):
 
 def test_step_before_reset_is_a_clear_error():
     """A vector env (and so the SB3 adapter) stepped before its first reset says so, rather
-    than stepping a workspace of zeros (which divides by zero in the kernel)."""
+    than stepping a workspace of zeros (whose 0/0 would end every env as a numerical failure)."""
     with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
         UAVBuoyVectorEnv(2).step(np.zeros((2, 2)))
     env = UAVBuoyVectorEnv(2)

@@ -177,7 +177,8 @@ class UAVBuoyVectorEnv(VectorEnv):
         """:meth:`step` without building the infos (for adapters that read only a few
         entries, see :meth:`step_outputs`): observations, rewards, terminated, truncated."""
         if not self._was_reset:
-            # the workspace holds no state yet: its zeros would divide by zero in the kernel
+            # the workspace holds no state yet: its zeros would end every env as a numerical
+            # failure (0/0 in the cable direction)
             raise RuntimeError("call reset() before step()")
         try:
             self._act[:] = actions
