@@ -249,7 +249,8 @@ def test_sb3_adapter_episode_statistics_are_vec_monitors():
                 seen += 1
                 assert a["episode"]["l"] == b["episode"]["l"]
                 assert a["episode"]["r"] == pytest.approx(b["episode"]["r"], rel=1e-6, abs=1e-5)
-                assert a["episode"]["t"] >= 0.0
+                # seconds since each adapter was made, a few ms apart
+                assert abs(a["episode"]["t"] - b["episode"]["t"]) < 0.5
     assert seen >= 9  # the 25-step limit alone ends three episodes per env
     plain = NativeVecEnv(2, seed=0, episode_statistics=False, **kw)
     plain.reset()

@@ -173,6 +173,14 @@ class EnvModel:
         rad: an exact replay of any sea), ``phases`` (rad; exact for regular seas and
         equal-energy irregular ones) and ``setpoint`` (``times``, ``speeds``).
         """
+        return self._draw_episode(rng, options, False)[0]
+
+    def _draw_episode(self, rng: np.random.Generator, options: dict[str, Any],
+                      pack_drawn_phases: bool) -> tuple[Scenario, np.ndarray | None]:
+        # episode_scenario, and with pack_drawn_phases the packed sea beside it: where the
+        # episode draws only the phases of a regular sea, its Sea is then not built (the
+        # returned scenario keeps the base sea, whose phases are not the episode's)
+        packed = None
         unknown = set(options) - {"phases", "setpoint", "components"}
         if unknown:
             raise ValueError(f"reset options: unknown key {sorted(unknown)[0]!r}; allowed: "
@@ -197,7 +205,12 @@ class EnvModel:
                                      f"got {options['phases']!r}")
                 sea = sea.with_phases(phases)
             elif self.config.random_phases and not base.irregular and n:
-                sea = sea.with_phases(rng.uniform(-np.pi, np.pi, n))
+                phases = rng.uniform(-np.pi, np.pi, n)
+                if pack_drawn_phases:
+                    packed = self._phased_sea.copy()
+                    packed[:, WAVE_PHASE] = phases
+                else:
+                    sea = sea.with_phases(phases)
         if "setpoint" in options:
             sp = options["setpoint"]
             try:
@@ -219,7 +232,7 @@ class EnvModel:
         episode = copy.copy(base)
         object.__setattr__(episode, "sea", sea)
         object.__setattr__(episode, "setpoint", profile)
-        return episode
+        return episode, packed
 
     @staticmethod
     def _given_sea(rows: Any, n: int) -> Sea:
@@ -242,18 +255,8 @@ class EnvModel:
         column. The two took more than half of an episode start's 80 us (AMD EPYC, one of
         about 120 per 3,072 steps in early PPO training).
         """
-        if self._phased_sea is None:
-            self.write_row(row, waves, self.episode_scenario(rng, {}))
-            return
-        base = self.scenario
-        # episode_scenario's draws, in its order: the phases, then the setpoint
-        phases = rng.uniform(-np.pi, np.pi, base.n_components)
-        profile = self.draw_setpoint(rng) if self.config.setpoint == "random" else base.setpoint
-        episode = copy.copy(base)  # its sea's phases are not the episode's: only packed used
-        object.__setattr__(episode, "setpoint", profile)
-        packed = self._phased_sea.copy()
-        packed[:, WAVE_PHASE] = phases
-        self.write_row(row, waves, episode, packed)
+        sc, packed = self._draw_episode(rng, {}, True)
+        self.write_row(row, waves, sc, packed)
 
     def write_row(self, row: np.ndarray, waves: np.ndarray, sc: Scenario,
                   packed: np.ndarray | None = None) -> None:
