@@ -81,19 +81,16 @@ class NativeVecEnv(VecEnv):
         infos: list[dict[str, Any]] = [{"cost": c} for c in
                                        self.venv.step_outputs("cost").tolist()]
         if ended:
-            success = self.venv.successes(dones, terminated)
-            reasons = self.venv.termination_reasons(terminated)
-            rows = np.flatnonzero(dones)
-            if self.episode_statistics:
-                returns, lengths = self.venv.episode_statistics(rows)
-                t = round(time.time() - self.t_start, 6)
-                for i, r, n in zip(rows, returns.tolist(), lengths.tolist(), strict=True):
-                    infos[i]["episode"] = {"r": r, "l": n, "t": t}
-            for i in rows:
-                infos[i]["terminal_observation"] = obs[i].copy()
-                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-                infos[i]["is_success"] = bool(success[i])
-                infos[i]["termination_reason"] = reasons[i]
+            t = round(time.time() - self.t_start, 6)
+            for i, success, reason, ret, length in self.venv.ended_episodes(dones, terminated):
+                info = infos[i]
+                if self.episode_statistics:
+                    info["episode"] = {"r": ret, "l": length, "t": t}
+                info["terminal_observation"] = obs[i].copy()
+                # the episode ended, and not by a constraint (reason None): the time limit
+                info["TimeLimit.truncated"] = reason is None
+                info["is_success"] = success
+                info["termination_reason"] = reason
             obs = self.venv.restart(dones)
         return obs, rewards.astype(np.float32), dones, infos
 

@@ -270,6 +270,26 @@ def test_termination_reasons():
     assert np.all(np.isfinite(obs)) and np.array_equal(obs, obs0)
 
 
+def test_step_info_holds_every_output_under_its_key():
+    """A step's info has one key per kernel output from O_COST on (in INFO_KEYS' order) and
+    termination_reason, each with the value of its column; the end of an episode adds
+    is_success."""
+    assert len(core.INFO_KEYS) == core.N_OUT - core.O_COST
+    u = gym.make(ENV_ID).unwrapped
+    u.reset(seed=0)
+    _, _, term, trunc, info = u.step(np.array([-0.45, 0.0]))
+    assert not (term or trunc)
+    assert list(info) == [*core.INFO_KEYS, "termination_reason"]
+    assert [info[k] for k in core.INFO_KEYS] == u._out[0, core.O_COST:].tolist()
+    assert info["termination_reason"] is None
+    for _ in range(200):
+        _, _, term, _, info = u.step(np.array([-1.0, 0.0]))
+        if term:
+            break
+    assert list(info) == [*core.INFO_KEYS, "termination_reason", "is_success"]
+    assert info["termination_reason"] == "slack_cable" and info["is_success"] is False
+
+
 @pytest.mark.parametrize("n_envs", [1, 4])
 def test_a_zero_divisor_ends_the_episode_as_numerical_failure(n_envs):
     """The UAV put exactly on the buoy (the cable's direction is then 0/0) ends that episode as

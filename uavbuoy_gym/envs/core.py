@@ -162,13 +162,46 @@ REASONS = ("", "slack_cable", "buoy_hanging", "fly_over", "uav_water_contact",
 R_NONE, R_SLACK, R_HANG, R_FLY, R_UAV, R_NUMERIC = range(6)
 
 
+@njit(cache=True, inline="always")
+def _succeeded(out: np.ndarray, terminated: bool, max_velocity_error: float) -> bool:
+    # one row of episode_success
+    violations = out[O_N_SLACK] + out[O_N_HANG] + out[O_N_FLY] + out[O_N_UAV]
+    return (not terminated) and violations == 0.0 and out[O_MEAN_EV] / 100.0 < max_velocity_error
+
+
+@njit(cache=True, error_model="numpy")
 def episode_success(out: np.ndarray, terminated: np.ndarray,
                     max_velocity_error: float) -> np.ndarray:
     """``info["is_success"]`` of the rows of ``out`` (B, N_OUT) whose episode just ended: not
     ended by a constraint, no violation counted, mean |e_V| below ``max_velocity_error`` (m/s)."""
-    violations = out[:, O_N_SLACK] + out[:, O_N_HANG] + out[:, O_N_FLY] + out[:, O_N_UAV]
-    return (~terminated & (violations == 0)
-            & (out[:, O_MEAN_EV] / 100.0 < max_velocity_error))
+    ok = np.empty(out.shape[0], dtype=np.bool_)
+    for b in range(out.shape[0]):
+        ok[b] = _succeeded(out[b], terminated[b], max_velocity_error)
+    return ok
+
+
+@njit(cache=True, error_model="numpy")
+def episode_ends(ws: np.ndarray, out: np.ndarray, done: np.ndarray, terminated: np.ndarray,
+                 max_velocity_error: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                     np.ndarray, np.ndarray]:
+    """What the step that ended the episodes of ``done`` reports of them, in one call (on
+    the step that ends an episode, an adapter's numpy calls for each of these cost more than
+    the step's kernel): their rows, ``is_success`` (:func:`episode_success`), the reason's
+    index in :data:`REASONS` (-1 where not ``terminated``), the return (-) and the length
+    (control steps) counted by the kernel."""
+    rows = np.flatnonzero(done)
+    n = rows.shape[0]
+    success = np.empty(n, dtype=np.bool_)
+    reason = np.empty(n, dtype=np.int64)
+    returns = np.empty(n)
+    lengths = np.empty(n, dtype=np.int64)
+    for j in range(n):
+        b = rows[j]
+        success[j] = _succeeded(out[b], terminated[b], max_velocity_error)
+        reason[j] = int(out[b, O_REASON]) if terminated[b] else -1
+        returns[j] = ws[b, W_ACC + A_RETURN]
+        lengths[j] = int(ws[b, W_ACC + A_STEPS])
+    return rows, success, reason, returns, lengths
 
 
 def termination_reasons(out: np.ndarray, terminated: np.ndarray) -> np.ndarray:

@@ -53,6 +53,8 @@ class EnvModel:
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         seg_cap = math.ceil(self.episode_duration / cfg.random_setpoint.segment_duration_range[0])
         self.n_seg = max(len(self.scenario.setpoint.times), seg_cap + 1)
+        # a row's setpoint (time, jump) pairs before an episode's are written over them
+        self._no_setpoint_steps = np.tile([np.inf, 0.0], self.n_seg)
         self.cfg_vec = self._pack_config()
         self.cfg_vec[core.E_NSEG] = self.n_seg
         self.random_speed_range = self._random_speed_range()
@@ -227,6 +229,8 @@ class EnvModel:
         if len(profile.times) > self.n_seg:
             raise ValueError(f"reset options: setpoint has {len(profile.times)} segments, at "
                              f"most {self.n_seg} fit this env")
+        if sea is base.sea and profile is base.setpoint:
+            return base, packed  # nothing drawn into the scenario itself: no copy to make
         # a shallow copy with two fields swapped: both were validated on their own, and
         # re-validating the whole scenario at every reset would cost more than the episode start
         episode = copy.copy(base)
@@ -274,10 +278,9 @@ class EnvModel:
         if sc.plant.options.cable == "elastic":
             settle_cable(state, self._plant_vec, waves, sc.sea.current)
         steps, offset, _ = sc.packed_setpoint(waves, buoy)
-        sp = np.zeros((self.n_seg, 2))
-        sp[:, 0] = np.inf
-        sp[: len(steps)] = steps
-        row[core.W_SP:] = sp.ravel()
+        # the unused segments switch at t = inf
+        row[core.W_SP:] = self._no_setpoint_steps
+        row[core.W_SP:core.W_SP + steps.size] = steps.ravel()
         row[core.W_SPOFF] = offset
         row[core.W_CUR] = sc.sea.current
         row[core.W_ZREF] = sc.altitude_ref(buoy)

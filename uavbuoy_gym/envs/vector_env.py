@@ -103,7 +103,7 @@ class UAVBuoyVectorEnv(VectorEnv):
                         infos: bool = True) -> list[dict[str, Any]]:
         # infos=False: what the episodes drew is not reported (same-step autoreset adapters)
         episodes = []
-        for i in np.flatnonzero(rows):
+        for i in rows.nonzero()[0].tolist():  # plain ints, and cheaper than np.flatnonzero
             if self._rngs[i] is None:
                 self._rngs[i], _ = seeding.np_random()
             if not infos and not options:
@@ -246,6 +246,18 @@ class UAVBuoyVectorEnv(VectorEnv):
         before :meth:`restart` starts the next."""
         acc = self._ws[rows, core.W_ACC:core.W_ACC + core.N_ACC]
         return acc[:, core.A_RETURN], acc[:, core.A_STEPS].astype(np.int64)
+
+    def ended_episodes(self, done: np.ndarray, terminated: np.ndarray
+                       ) -> list[tuple[int, bool, str | None, float, int]]:
+        """The episodes the last step ended (``done``), for same-step autoreset adapters: one
+        ``(env index, is_success, termination_reason, return, length)`` each (as
+        :meth:`successes`, :meth:`termination_reasons` and :meth:`episode_statistics` give
+        them, in one compiled call); read them before :meth:`restart`."""
+        rows, success, reason, returns, lengths = core.episode_ends(
+            self._ws, self._out, done, terminated, self.config.success_max_velocity_error)
+        return [(i, ok, core.REASONS[r] if r >= 0 else None, ret, n) for i, ok, r, ret, n in
+                zip(rows.tolist(), success.tolist(), reason.tolist(), returns.tolist(),
+                    lengths.tolist(), strict=True)]
 
     def restart(self, rows: np.ndarray) -> np.ndarray:
         """Start new episodes now in ``rows`` (bool mask), for same-step autoreset wrappers;
