@@ -131,8 +131,9 @@ def test_stage_loops_compile_to_packed_arithmetic():
     flags = np.ones(8, dtype=np.bool_)
     scratch = np.empty(plant_batch.scratch_size(waves.shape[1]))
     cases = [
-        (plant_batch._elastic_rows, (S, Y, p, waves, cur, cur, cur, flags, scratch), 4),
-        (plant_batch._elastic_outputs_rows, (S, Y, p, waves.shape[1], cur, flags, scratch), 2),
+        (plant_batch._elastic_rows, (S, Y, p, waves, cur, cur, cur, flags, scratch, False), 4),
+        (plant_batch._elastic_outputs_rows,
+         (S, Y, p, waves.shape[1], cur, flags, scratch, False), 2),
     ]
     for kernel, args, sites in cases:
         fresh = njit(error_model="numpy")(kernel.py_func)

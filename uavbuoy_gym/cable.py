@@ -49,7 +49,8 @@ from uavbuoy_gym.layout import (
     P_WIND_ON,
 )
 
-__all__ = ["cable_tension", "elastic_accelerations", "elevation", "elevation_acceleration"]
+__all__ = ["cable_tension", "elastic_accelerations", "elevation", "elevation_acceleration",
+           "elevation_rate"]
 
 
 @njit(cache=True, inline="always")
@@ -70,7 +71,13 @@ def cable_tension(
 def elevation(dx: float, dz: float, dvx: float, dvz: float) -> tuple[float, float]:
     """Cable elevation alpha = atan2(dz, dx) (rad) and its rate (rad/s) for the UAV-minus-buoy
     offset and relative velocity."""
-    return math.atan2(dz, dx), (dx * dvz - dz * dvx) / (dx * dx + dz * dz)
+    return math.atan2(dz, dx), elevation_rate(dx, dz, dvx, dvz)
+
+
+@njit(cache=True, inline="always")
+def elevation_rate(dx: float, dz: float, dvx: float, dvz: float) -> float:
+    """alpha' (rad/s) for the UAV-minus-buoy offset (m) and relative velocity (m/s)."""
+    return (dx * dvz - dz * dvx) / (dx * dx + dz * dz)
 
 
 @njit(cache=True, inline="always")

@@ -23,7 +23,14 @@ def taut_cable_margin(tension: ArrayLike, floor: float) -> ArrayLike:
 @njit(cache=True, inline="always")
 def hanging_margin(tension: ArrayLike, alpha: ArrayLike, p: np.ndarray) -> ArrayLike:
     """(m_b + m_c) g / sin(alpha) - T (N): the cable must not lift the buoy out of the water."""
-    return (p[P_MB] + p[P_MC]) * p[P_G] / np.sin(alpha) - tension
+    return hanging_margin_sine(tension, np.sin(alpha), p)
+
+
+@njit(cache=True, inline="always")
+def hanging_margin_sine(tension: ArrayLike, sin_alpha: ArrayLike, p: np.ndarray) -> ArrayLike:
+    """:func:`hanging_margin` from sin(alpha) rather than alpha (the elastic cable's is its
+    end points' height difference over its length)."""
+    return (p[P_MB] + p[P_MC]) * p[P_G] / sin_alpha - tension
 
 
 @njit(cache=True, inline="always")

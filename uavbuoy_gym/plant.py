@@ -19,7 +19,12 @@ import math
 import numpy as np
 from numba import njit
 
-from uavbuoy_gym.cable import elastic_accelerations, elevation, elevation_acceleration
+from uavbuoy_gym.cable import (
+    elastic_accelerations,
+    elevation,
+    elevation_acceleration,
+    elevation_rate,
+)
 from uavbuoy_gym.dynamics import accelerations, tension_radial, uav_drag
 from uavbuoy_gym.elementary import exp, fmax, fmin, select, sincos
 from uavbuoy_gym.hydro import buoy_pitch_sincos, immersion
@@ -97,8 +102,8 @@ from uavbuoy_gym.sea import sea_point, surface_elevation
 from uavbuoy_gym.wind import wind_speed
 
 __all__ = [
-    "derivatives", "elastic_derivatives", "initial_state", "plant_advance", "plant_outputs",
-    "settle_cable",
+    "derivatives", "elastic_derivatives", "finish_angles", "initial_state", "plant_advance",
+    "plant_outputs", "settle_cable",
 ]
 
 
@@ -149,10 +154,14 @@ def derivatives(
 
 @njit(cache=True, error_model="numpy")
 def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
-                  y: np.ndarray) -> None:
-    """Fill ``y`` (layout ``Y_*``) with the algebraic outputs at the state ``s``."""
+                  y: np.ndarray, angles: bool = True) -> None:
+    """Fill ``y`` (layout ``Y_*``) with the algebraic outputs at the state ``s``.
+
+    ``angles=False`` leaves the tangent of the wave slope in ``y[Y_THW]`` and the sine of
+    the buoy pitch in ``y[Y_THB]``, for a loop of substeps that needs the angles only at
+    its end (:func:`finish_angles`): their atan and asin were a few per cent of a step."""
     if p[P_CABLE_ELASTIC] > 0.5:
-        _elastic_outputs(s, p, waves, current, y)
+        _elastic_outputs(s, p, waves, current, y, angles)
         return
     dt = p[P_DT]
     k = s[S_K]
@@ -185,8 +194,8 @@ def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     y[Y_ZETA] = zeta
     y[Y_VWX] = vwx
     y[Y_VWZ] = vwz
-    y[Y_THW] = math.atan(slope)
-    y[Y_THB] = math.asin(sb)
+    y[Y_THW] = math.atan(slope) if angles else slope
+    y[Y_THB] = math.asin(sb) if angles else sb
     drag_radial = 0.0
     if p[P_WIND_ON] > 0.5:
         fx, fz = uav_drag(al, s[S_XBD], s[S_ZBD], s[S_ALD], wind_speed(t, p), p)
@@ -228,7 +237,7 @@ def elastic_derivatives(
 
 @njit(cache=True, error_model="numpy")
 def _elastic_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
-                     y: np.ndarray) -> None:
+                     y: np.ndarray, angles: bool) -> None:
     dt = p[P_DT]
     k = s[S_K]
     t = k * dt
@@ -249,8 +258,8 @@ def _elastic_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: f
     y[Y_ZETA] = d[9]
     y[Y_VWX] = d[10]
     y[Y_VWZ] = d[11]
-    y[Y_THW] = math.atan(d[12])
-    y[Y_THB] = math.asin(d[13])
+    y[Y_THW] = math.atan(d[12]) if angles else d[12]
+    y[Y_THB] = math.asin(d[13]) if angles else d[13]
     # the tension the rigid model reports (the UAV's radial balance), so that both cables
     # report the same quantity; the rope's own force beside it
     y[Y_TENSION] = d[17]
@@ -335,7 +344,7 @@ def _lag_rates(x: tuple, tau: float, u1c: float, u2c: float, y1: float, y2: floa
 
 @njit(cache=True, error_model="numpy")
 def _elastic_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
-                     u1c: float, u2c: float, y: np.ndarray) -> None:
+                     u1c: float, u2c: float, y: np.ndarray, alpha: bool) -> None:
     # RK4 over P_CABLE_NSUB substeps (the first stage of the first is the outputs'
     # accelerations); a substep that takes the cable across r = l is redone in CABLE_REFINE
     # pieces
@@ -358,7 +367,7 @@ def _elastic_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: f
         if _stretched(x_new, length) != _stretched(x, length):
             x_new = refined_substep(x, k1, tau, h, u1c, u2c, y1, y2, t0, p, waves, current)
         x = x_new
-    store_elastic_state(s, x)
+    store_elastic_state(s, x, alpha)
 
 
 @njit(cache=True, inline="always")
@@ -379,19 +388,38 @@ def refined_substep(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: 
 
 
 @njit(cache=True, inline="always")
-def store_elastic_state(s: np.ndarray, x: tuple) -> None:
+def store_elastic_state(s: np.ndarray, x: tuple, alpha: bool = True) -> None:
     """Write the elastic RK4 state ``x`` (x_b, z_b, x_u, z_u, their rates, theta_u, omega_u)
-    into ``s``, with the elevation alpha and its rate it implies."""
+    into ``s``, with the elevation alpha and its rate it implies (``alpha=False``: the rate
+    only, alpha left to :func:`finish_angles`)."""
     s[S_XB], s[S_ZB], s[S_XU], s[S_ZU] = x[0], x[1], x[2], x[3]
     s[S_XBD], s[S_ZBD], s[S_XUD], s[S_ZUD] = x[4], x[5], x[6], x[7]
     s[S_TH], s[S_OM] = x[8], x[9]
-    s[S_AL], s[S_ALD] = elevation(x[2] - x[0], x[3] - x[1], x[6] - x[4], x[7] - x[5])
+    if alpha:
+        s[S_AL], s[S_ALD] = elevation(x[2] - x[0], x[3] - x[1], x[6] - x[4], x[7] - x[5])
+    else:
+        s[S_ALD] = elevation_rate(x[2] - x[0], x[3] - x[1], x[6] - x[4], x[7] - x[5])
+
+
+@njit(cache=True, inline="always")
+def finish_angles(s: np.ndarray, p: np.ndarray, y: np.ndarray) -> None:
+    """The angles a loop of substeps left out (``plant_advance(..., angles=False)`` and
+    ``plant_outputs(..., angles=False)``), from what it left in their place: the elastic
+    cable's elevation alpha (rad) from its end points, the wave slope angle and the buoy
+    pitch (rad) from their tangent and sine. The same numbers as the substeps would give."""
+    if p[P_CABLE_ELASTIC] > 0.5:
+        s[S_AL] = math.atan2(s[S_ZU] - s[S_ZB], s[S_XU] - s[S_XB])
+    y[Y_THW] = math.atan(y[Y_THW])
+    y[Y_THB] = math.asin(y[Y_THB])
 
 
 @njit(cache=True, error_model="numpy")
 def plant_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
-                  u1c: float, u2c: float, y: np.ndarray) -> None:
+                  u1c: float, u2c: float, y: np.ndarray, angles: bool = True) -> None:
     """Advance ``s`` in place from step k to k+1 under the commands ``u1c`` (N), ``u2c`` (N m).
+
+    ``angles=False``: the elastic cable's elevation alpha is not updated (its rate is), for
+    a loop of substeps that reads it only at its end (:func:`finish_angles`).
 
     ``y`` must hold :func:`plant_outputs` of ``s``: its accelerations are the first stage. The
     rotor lag is solved exactly for a command held over the step,
@@ -401,7 +429,7 @@ def plant_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     dt = p[P_DT]
     a = p[P_MOTOR_A]
     if p[P_CABLE_ELASTIC] > 0.5:
-        _elastic_advance(s, p, waves, current, u1c, u2c, y)
+        _elastic_advance(s, p, waves, current, u1c, u2c, y, angles)
         _finish_step(s, p, u1c, u2c, y)
         return
     xb, zb, al = s[S_XB], s[S_ZB], s[S_AL]

@@ -332,7 +332,7 @@ def _load_state(w: np.ndarray, S: np.ndarray, nb: int, tenth: int) -> None:
 @njit(cache=True, error_model="numpy")
 def _elastic_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
                   current: np.ndarray, u1c: np.ndarray, u2c: np.ndarray, active: np.ndarray,
-                  w: np.ndarray) -> None:
+                  w: np.ndarray, angles: bool) -> None:
     # plant._elastic_advance for every env: the same RK4 substeps, stage by stage across envs
     nb = S.shape[0]
     ncomp = waves.shape[1]
@@ -399,7 +399,7 @@ def _elastic_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray
     for b in range(nb):
         if not active[b]:
             continue
-        store_elastic_state(S[b], _column(w, _X, b))
+        store_elastic_state(S[b], _column(w, _X, b), angles)
         _finish_step(S[b], p, u1c[b], u2c[b], Y[b])
 
 
@@ -413,32 +413,35 @@ def _refined(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float, 
 @njit(cache=True, error_model="numpy")
 def advance_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
                  current: np.ndarray, u1c: np.ndarray, u2c: np.ndarray, active: np.ndarray,
-                 scratch: np.ndarray) -> None:
+                 scratch: np.ndarray, angles: bool = True) -> None:
     """:func:`uavbuoy_gym.plant.plant_advance` of every active env under the commands
-    ``u1c`` (N), ``u2c`` (N m); ``Y`` holds their outputs at the current state."""
+    ``u1c`` (N), ``u2c`` (N m); ``Y`` holds their outputs at the current state. ``angles``
+    as there."""
     if widens(p, S.shape[0]):
-        _elastic_rows(S, Y, p, waves, current, u1c, u2c, active, scratch)
+        _elastic_rows(S, Y, p, waves, current, u1c, u2c, active, scratch, angles)
         return
     for b in range(S.shape[0]):
         if active[b]:
-            plant_advance(S[b], p, waves[b], current[b], u1c[b], u2c[b], Y[b])
+            plant_advance(S[b], p, waves[b], current[b], u1c[b], u2c[b], Y[b], angles)
 
 
 @njit(cache=True, error_model="numpy")
 def outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
-                 current: np.ndarray, active: np.ndarray, scratch: np.ndarray) -> None:
-    """:func:`uavbuoy_gym.plant.plant_outputs` of every active env."""
+                 current: np.ndarray, active: np.ndarray, scratch: np.ndarray,
+                 angles: bool = True) -> None:
+    """:func:`uavbuoy_gym.plant.plant_outputs` of every active env (``angles`` as there)."""
     if widens(p, S.shape[0]):
-        _elastic_outputs_rows(S, Y, p, waves.shape[1], current, active, scratch)
+        _elastic_outputs_rows(S, Y, p, waves.shape[1], current, active, scratch, angles)
         return
     for b in range(S.shape[0]):
         if active[b]:
-            plant_outputs(S[b], p, waves[b], current[b], Y[b])
+            plant_outputs(S[b], p, waves[b], current[b], Y[b], angles)
 
 
 @njit(cache=True, error_model="numpy")
 def _elastic_outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, n_components: int,
-                          current: np.ndarray, active: np.ndarray, w: np.ndarray) -> None:
+                          current: np.ndarray, active: np.ndarray, w: np.ndarray,
+                          angles: bool) -> None:
     # plant._elastic_outputs for every env; rows R_X... hold the state with k in place of
     # omega, R_Y1, R_Y2 the lag outputs and the outputs' rows the memories they need
     nb = S.shape[0]
@@ -510,5 +513,6 @@ def _elastic_outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, n_compone
         y = Y[b]
         for i in range(N_OUTPUTS):
             y[i] = w[_OUT + i * _W + b]
-        y[Y_THW] = math.atan(y[Y_THW])
-        y[Y_THB] = math.asin(y[Y_THB])
+        if angles:
+            y[Y_THW] = math.atan(y[Y_THW])
+            y[Y_THB] = math.asin(y[Y_THB])

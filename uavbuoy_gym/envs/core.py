@@ -15,7 +15,12 @@ import numpy as np
 from numba import njit, prange
 
 from uavbuoy_gym.attitude import N_PITCH_GAINS, N_PITCH_STATE, pitch_loop
-from uavbuoy_gym.constraints import fly_over_margin, hanging_margin, taut_cable_margin
+from uavbuoy_gym.constraints import (
+    fly_over_margin,
+    hanging_margin,
+    hanging_margin_sine,
+    taut_cable_margin,
+)
 from uavbuoy_gym.elementary import exp
 from uavbuoy_gym.layout import (
     N_OUTPUTS,
@@ -33,6 +38,7 @@ from uavbuoy_gym.layout import (
     S_OM,
     S_TH,
     S_XBD,
+    S_ZB,
     Y_AXIAL,
     Y_DIST,
     Y_TENSION,
@@ -72,7 +78,7 @@ from uavbuoy_gym.measurements import (
     N_MEAS,
     measure,
 )
-from uavbuoy_gym.plant import plant_advance, plant_outputs
+from uavbuoy_gym.plant import finish_angles, plant_advance, plant_outputs
 from uavbuoy_gym.plant_batch import (
     BLOCK_WIDTH,
     advance_rows,
@@ -456,7 +462,12 @@ def _sample(row: np.ndarray, cfg: np.ndarray, p: np.ndarray, worst_taut: float,
         # the tension at the UAV stays positive on a slack cable (the cable's weight): its
         # own force is what tells slack
         worst_taut = min(worst_taut, row[W_Y + Y_AXIAL])
-    worst_hang = min(worst_hang, hanging_margin(tension, row[W_S + S_AL], p),
+        # sin(alpha) from the end points: the substeps leave alpha to the step's end
+        hang = hanging_margin_sine(
+            tension, (row[W_Y + Y_ZU] - row[W_S + S_ZB]) / row[W_Y + Y_DIST], p)
+    else:
+        hang = hanging_margin(tension, row[W_S + S_AL], p)
+    worst_hang = min(worst_hang, hang,
                      imm - cfg[E_HANG_IMM] if cfg[E_HANG_IMM] > 0.0 else np.inf)
     worst_fly = min(worst_fly, fly_over_margin(imm, cfg[E_IMM_FLOOR]))
     worst_uav = min(worst_uav, row[W_Y + Y_ZU] - row[W_Y + Y_ZETA_U] - cfg[E_CLEAR_FLOOR])
@@ -479,13 +490,14 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.nd
     failed = False
     for _ in range(int(cfg[E_NSUB])):
         u2c = _torque_command(row, cfg, g)
-        plant_advance(s, p, waves, cur, row[W_CMD], u2c, y)
-        plant_outputs(s, p, waves, cur, y)
+        plant_advance(s, p, waves, cur, row[W_CMD], u2c, y, False)
+        plant_outputs(s, p, waves, cur, y, False)
         if not (_finite(s) and _finite(y)):
             failed = True
             break
         wt, wh, wf, wu, u1_prev, u1_sum = _sample(row, cfg, p, wt, wh, wf, wu, u1_prev,
                                                   u1_sum)
+    finish_angles(s, p, y)
     _finish_row(row, cfg, waves, action, obs, out, failed, wt, wh, wf, wu, u1_sum)
 
 
@@ -544,8 +556,8 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
             if active[b]:
                 u1c[b] = ws[b, W_CMD]
                 u2c[b] = _torque_command(ws[b], cfg, g)
-        advance_rows(S, Y, p, waves, cur, u1c, u2c, active, scratch)
-        outputs_rows(S, Y, p, waves, cur, active, scratch)
+        advance_rows(S, Y, p, waves, cur, u1c, u2c, active, scratch, False)
+        outputs_rows(S, Y, p, waves, cur, active, scratch, False)
         for b in range(nb):
             if not active[b]:
                 continue
@@ -558,6 +570,7 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
                                     track[3, b], track[4, b], track[5, b])
     for b in range(nb):
         if mask[b]:
+            finish_angles(S[b], p, Y[b])
             _finish_row(ws[b], cfg, waves[b], actions[b], obs[b], out[b], failed[b],
                         track[0, b], track[1, b], track[2, b], track[3, b], track[5, b])
 
