@@ -17,14 +17,17 @@ from uavbuoy_gym.layout import (
     N_STATE,
     P_CABLE_NSUB,
     P_L,
+    S_AL,
     S_XB,
     S_XU,
     S_XUD,
     S_ZB,
     S_ZU,
     S_ZUD,
+    Y_THB,
+    Y_THW,
 )
-from uavbuoy_gym.plant import plant_advance, plant_outputs
+from uavbuoy_gym.plant import finish_angles, plant_advance, plant_outputs
 
 
 def _rows(n: int = 8, **kwargs):
@@ -96,6 +99,44 @@ def test_rows_equal_the_single_state_step_bit_for_bit(cable, substeps, n):
         assert np.array_equal(ws, ref)
     assert np.array_equal(ws[5], start[5])  # the inactive row is untouched
     assert crossed == (cable == "elastic")  # the refined substep was exercised
+
+
+@pytest.mark.parametrize(("cable", "n"), [("elastic", 8), ("elastic", 1), ("rigid", 8)])
+def test_angles_left_to_the_end_are_the_ones_every_substep_takes(cable, n):
+    """Ten physics steps with angles=False (the env's substeps: alpha of the elastic cable,
+    theta_w and theta_b left out) and then finish_angles end with exactly the states and
+    outputs of ten steps that take the angles at every step: widened (8 elastic rows), single
+    state (1 row) and the rigid cable's outputs (whose alpha is a state). In between, only
+    those three entries differ."""
+    ws, waves, p = _rows(n, cable=cable)
+    if cable == "elastic":
+        _cross_cable(ws, p, 0)
+    y0 = ws[:, W_Y:W_Y + N_OUTPUTS]
+    for b in range(n):
+        plant_outputs(ws[b, W_S:W_S + N_STATE], p, waves[b], ws[b, W_CUR], y0[b])
+    ref = ws.copy()
+    active = np.ones(n, dtype=np.bool_)
+    u1c, u2c = np.full(n, 38.0), np.full(n, 0.02)
+    cur = np.ascontiguousarray(ws[:, W_CUR])
+    scratch = np.empty(plant_batch.scratch_size(waves.shape[1]))
+    plant_batch.prepare_seas(waves, p, scratch)
+    views = [(w[:, W_S:W_S + N_STATE], w[:, W_Y:W_Y + N_OUTPUTS]) for w in (ws, ref)]
+    (S, Y), (S_ref, Y_ref) = views
+    left_out = [W_Y + Y_THW, W_Y + Y_THB] + ([W_S + S_AL] if cable == "elastic" else [])
+    kept = np.setdiff1d(np.arange(ws.shape[1]), left_out)
+    for _ in range(10):
+        plant_batch.advance_rows(S, Y, p, waves, cur, u1c, u2c, active, scratch, False)
+        plant_batch.outputs_rows(S, Y, p, waves, cur, active, scratch, False)
+        plant_batch.advance_rows(S_ref, Y_ref, p, waves, cur, u1c, u2c, active, scratch)
+        plant_batch.outputs_rows(S_ref, Y_ref, p, waves, cur, active, scratch)
+        assert np.array_equal(ws[:, kept], ref[:, kept])
+        # the slope's tangent and the pitch's sine stand in for the two angles
+        np.testing.assert_allclose(Y[:, Y_THW], np.tan(Y_ref[:, Y_THW]), rtol=1e-14, atol=1e-15)
+        np.testing.assert_allclose(Y[:, Y_THB], np.sin(Y_ref[:, Y_THB]), rtol=1e-14, atol=1e-15)
+    assert not np.array_equal(ws, ref)
+    for b in range(n):
+        finish_angles(S[b], p, Y[b])
+    assert np.array_equal(ws, ref)
 
 
 def test_prepare_seas_refuses_a_block_it_cannot_hold():

@@ -49,8 +49,8 @@ from uavbuoy_gym.layout import (
     P_WIND_ON,
 )
 
-__all__ = ["cable_tension", "elastic_accelerations", "elevation", "elevation_acceleration",
-           "elevation_rate"]
+__all__ = ["cable_tension", "elastic_accelerations", "elevation_acceleration",
+           "elevation_angle", "elevation_rate"]
 
 
 @njit(cache=True, inline="always")
@@ -68,10 +68,9 @@ def cable_tension(
 
 
 @njit(cache=True, inline="always")
-def elevation(dx: float, dz: float, dvx: float, dvz: float) -> tuple[float, float]:
-    """Cable elevation alpha = atan2(dz, dx) (rad) and its rate (rad/s) for the UAV-minus-buoy
-    offset and relative velocity."""
-    return math.atan2(dz, dx), elevation_rate(dx, dz, dvx, dvz)
+def elevation_angle(dx: float, dz: float) -> float:
+    """Cable elevation alpha = atan2(dz, dx) (rad) for the UAV-minus-buoy offset (m)."""
+    return math.atan2(dz, dx)
 
 
 @njit(cache=True, inline="always")

@@ -21,8 +21,8 @@ from numba import njit
 
 from uavbuoy_gym.cable import (
     elastic_accelerations,
-    elevation,
     elevation_acceleration,
+    elevation_angle,
     elevation_rate,
 )
 from uavbuoy_gym.dynamics import accelerations, tension_radial, uav_drag
@@ -395,10 +395,10 @@ def store_elastic_state(s: np.ndarray, x: tuple, alpha: bool = True) -> None:
     s[S_XB], s[S_ZB], s[S_XU], s[S_ZU] = x[0], x[1], x[2], x[3]
     s[S_XBD], s[S_ZBD], s[S_XUD], s[S_ZUD] = x[4], x[5], x[6], x[7]
     s[S_TH], s[S_OM] = x[8], x[9]
+    dx, dz = x[2] - x[0], x[3] - x[1]
     if alpha:
-        s[S_AL], s[S_ALD] = elevation(x[2] - x[0], x[3] - x[1], x[6] - x[4], x[7] - x[5])
-    else:
-        s[S_ALD] = elevation_rate(x[2] - x[0], x[3] - x[1], x[6] - x[4], x[7] - x[5])
+        s[S_AL] = elevation_angle(dx, dz)
+    s[S_ALD] = elevation_rate(dx, dz, x[6] - x[4], x[7] - x[5])
 
 
 @njit(cache=True, inline="always")
@@ -408,7 +408,7 @@ def finish_angles(s: np.ndarray, p: np.ndarray, y: np.ndarray) -> None:
     cable's elevation alpha (rad) from its end points, the wave slope angle and the buoy
     pitch (rad) from their tangent and sine. The same numbers as the substeps would give."""
     if p[P_CABLE_ELASTIC] > 0.5:
-        s[S_AL] = math.atan2(s[S_ZU] - s[S_ZB], s[S_XU] - s[S_XB])
+        s[S_AL] = elevation_angle(s[S_XU] - s[S_XB], s[S_ZU] - s[S_ZB])
     y[Y_THW] = math.atan(y[Y_THW])
     y[Y_THB] = math.asin(y[Y_THB])
 

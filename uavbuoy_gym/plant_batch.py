@@ -21,9 +21,11 @@ loop look dearer than the scalar one to LLVM's cost model.
 
 The few parts that are not straight-line run per env after the widened loops: a substep whose
 cable crosses r = l is taken again in pieces by the single-state code
-(:func:`uavbuoy_gym.plant.refined_substep`), and the outputs' angles
-(atan, asin, atan2) come from the C library. The rigid cable and forward Euler (the paper's
-model), and blocks of fewer than :data:`MIN_ROWS` envs, take the single-state step env by env.
+(:func:`uavbuoy_gym.plant.refined_substep`), and the outputs' angles (atan, asin, atan2)
+come from the C library: at every physics step, or with ``angles=False`` (the env's substeps)
+once at the end of its control step (:func:`uavbuoy_gym.plant.finish_angles`). The rigid
+cable and forward Euler (the paper's model), and blocks of fewer than :data:`MIN_ROWS` envs,
+take the single-state step env by env.
 
 Arrays: ``S`` (B, N_STATE) and ``Y`` (B, N_OUTPUTS) are the envs' states and outputs (views of
 the env workspace), ``waves`` (B, n, WAVE_COLUMNS) their seas, ``current`` (B,) the lumped

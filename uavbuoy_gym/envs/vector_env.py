@@ -240,19 +240,14 @@ class UAVBuoyVectorEnv(VectorEnv):
         ok = core.episode_success(self._out, terminated, self.config.success_max_velocity_error)
         return done & ok
 
-    def episode_statistics(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The sum of the rewards (-) and the number of steps (-) of the current episodes of
-        ``rows`` (indices), counted by the kernel: read them on the step that ends an episode,
-        before :meth:`restart` starts the next."""
-        acc = self._ws[rows, core.W_ACC:core.W_ACC + core.N_ACC]
-        return acc[:, core.A_RETURN], acc[:, core.A_STEPS].astype(np.int64)
-
     def ended_episodes(self, done: np.ndarray, terminated: np.ndarray
                        ) -> list[tuple[int, bool, str | None, float, int]]:
         """The episodes the last step ended (``done``), for same-step autoreset adapters: one
-        ``(env index, is_success, termination_reason, return, length)`` each (as
-        :meth:`successes`, :meth:`termination_reasons` and :meth:`episode_statistics` give
-        them, in one compiled call); read them before :meth:`restart`."""
+        ``(env index, is_success, termination_reason, return, length)`` each, in one compiled
+        call (:func:`uavbuoy_gym.envs.core.episode_ends`; is_success and the reason as
+        :meth:`successes` and :meth:`termination_reasons` give them, the return (-) and the
+        length (control steps) as the kernel counted them). Read them before :meth:`restart`
+        starts the next episodes."""
         rows, success, reason, returns, lengths = core.episode_ends(
             self._ws, self._out, done, terminated, self.config.success_max_velocity_error)
         return [(i, ok, core.REASONS[r] if r >= 0 else None, ret, n) for i, ok, r, ret, n in
