@@ -141,17 +141,21 @@ def main() -> None:
     if args.ppo_steps <= 0:
         return
     print("\nPPO, one torch thread; env share: the part of the training wall-clock inside the "
-          "env's step (target for the native env: at most 5 %)\n\n"
+          "env's step (target for the native env: at most 5 %); env-free bound: the steps/s of "
+          "the same learner with an env that costs nothing, native steps/s / (1 - env share), "
+          "over SubprocVecEnv's: no env can give a larger speed-up at that setting\n\n"
           "| PPO setting | n_envs | native steps/s | env share | SubprocVecEnv steps/s | "
-          "env share | native / Subproc |\n|---|---|---|---|---|---|---|")
+          "env share | native / Subproc | env-free bound / Subproc |\n"
+          "|---|---|---|---|---|---|---|---|")
     for setting in args.ppo_settings:
         for n in args.ppo_envs:
             native, share = ppo_steps_per_s("native", n, args.ppo_steps, setting)
             if n <= args.subproc_max_envs:
                 sub, sub_share = ppo_steps_per_s("subproc", n, args.ppo_steps, setting)
-                rest = f"{sub:,.0f} | {sub_share:.1%} | {native / sub:.2f}"
+                rest = (f"{sub:,.0f} | {sub_share:.1%} | {native / sub:.2f} | "
+                        f"{native / (1.0 - share) / sub:.2f}")
             else:
-                rest = "- | - | -"
+                rest = "- | - | - | -"
             print(f"| {setting} | {n} | {native:,.0f} | {share:.1%} | {rest} |", flush=True)
 
 

@@ -306,3 +306,42 @@ def test_step_before_reset_is_a_clear_error():
     env = UAVBuoyVectorEnv(2)
     env.reset(seed=0)
     assert np.all(np.isfinite(env.step(np.zeros((2, 2)))[0]))
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"profile": "icra2021"}, {"cable": "rigid"},
+                                    {"scenario": "irregular_c2"}, {"setpoint": "random"},
+                                    {"profile": "icra2021", "random_phases": False}])
+def test_episode_start_is_what_the_scenario_defines(kwargs):
+    """``core.start_row`` writes an episode's start in one compiled call: the state of
+    ``initial_state`` at ``Scenario.initial_buoy`` (the elastic cable settled), the (time,
+    jump) pairs and offset of ``Scenario.packed_setpoint`` with the unused pairs at t = inf,
+    the current and ``Scenario.altitude_ref``, bit for bit. The cases cover both cables, the
+    authors' motor start and setpoint filter (icra2021), an irregular sea, a drawn setpoint and
+    a fixed height reference; without drawn phases the episode is the scenario itself, whose
+    start vector the model keeps."""
+    import dataclasses
+
+    from uavbuoy_gym.layout import N_STATE
+    from uavbuoy_gym.plant import initial_state, settle_cable
+
+    model = UAVBuoyVectorEnv(1, threads=False, **kwargs).model
+    ws, waves = model.workspace(1)[:2]
+    episode = model.episode_scenario(np.random.default_rng(3), {})
+    assert (episode is model.scenario) == (kwargs.get("random_phases") is False)
+    for sc in (episode, dataclasses.replace(episode, altitude_reference=12.5)):
+        model.write_row(ws[0], waves[0], sc)
+        packed = sc.packed_sea()
+        assert np.array_equal(waves[0], packed)
+        buoy = sc.initial_buoy(packed)
+        theta0, thrust0 = sc.initial_pitch_and_thrust()
+        state = initial_state(sc.plant, *buoy, theta0, sc.initial.omega_u, thrust0)
+        settle_cable(state, sc.packed_plant(), packed, sc.sea.current)
+        assert np.array_equal(ws[0, core.W_S:core.W_S + N_STATE], state)
+        steps, offset, _ = sc.packed_setpoint(packed, buoy)
+        pairs = ws[0, core.W_SP:]
+        assert np.array_equal(pairs[:steps.size], steps.ravel())
+        assert np.all(pairs[steps.size::2] == np.inf) and np.all(pairs[steps.size + 1::2] == 0.0)
+        assert ws[0, core.W_SPOFF] == offset
+        assert ws[0, core.W_CUR] == sc.sea.current
+        assert ws[0, core.W_ZREF] == sc.altitude_ref(buoy)
+    assert ws[0, core.W_ZREF] == 12.5

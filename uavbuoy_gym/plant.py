@@ -102,8 +102,8 @@ from uavbuoy_gym.sea import sea_point, surface_elevation
 from uavbuoy_gym.wind import wind_speed
 
 __all__ = [
-    "derivatives", "elastic_derivatives", "finish_angles", "initial_state", "plant_advance",
-    "plant_outputs", "settle_cable",
+    "buoy_start", "derivatives", "elastic_derivatives", "fill_initial_state", "finish_angles",
+    "initial_lag_output", "initial_state", "plant_advance", "plant_outputs", "settle_cable",
 ]
 
 
@@ -496,6 +496,13 @@ def _finish_step(s: np.ndarray, p: np.ndarray, u1c: float, u2c: float,
     s[S_K] = s[S_K] + 1.0
 
 
+def initial_lag_output(p: PlantParams, thrust: float) -> float:
+    """The thrust lag's output at t = 0 for rotors that hold ``thrust`` (N): under
+    ``motor_init = "authors"`` exp(-T/T_m) times it, as the model's transfer-function initial
+    state gives (spec 2.10), else the thrust itself."""
+    return p.motor_decay * thrust if p.options.motor_init == "authors" else thrust
+
+
 def initial_state(
     p: PlantParams,
     q: tuple[float, float, float],
@@ -504,32 +511,54 @@ def initial_state(
     omega_u: float,
     thrust: float,
 ) -> np.ndarray:
-    """State vector at t = 0.
+    """State vector at t = 0 (:func:`fill_initial_state`).
 
     Args:
         p: plant parameters.
         q: ``(x_b, z_b, alpha)`` with z_b absolute (m, m, rad).
         q_dot: their rates (m/s, m/s, rad/s).
         theta_u, omega_u: UAV pitch (rad) and pitch rate (rad/s).
-        thrust: the thrust the rotors hold at t = 0 (N). Under ``motor_init = "authors"`` the
-            lag output starts at exp(-T/T_m) times it, as the model's transfer-function
-            initial state gives (spec 2.10).
+        thrust: the thrust the rotors hold at t = 0 (N), see :func:`initial_lag_output`.
     """
-    s = np.zeros(N_STATE)
-    s[S_XB], s[S_ZB], s[S_AL] = q
-    s[S_XBD], s[S_ZBD], s[S_ALD] = q_dot
+    s = np.empty(N_STATE)
+    fill_initial_state(s, float(q[0]), float(q[1]), float(q[2]), float(q_dot[0]),
+                       float(q_dot[1]), float(q_dot[2]), float(theta_u), float(omega_u),
+                       float(initial_lag_output(p, thrust)), p.cable.length, p.options.dt,
+                       p.options.cable == "elastic")
+    return s
+
+
+@njit(cache=True, error_model="numpy")
+def fill_initial_state(s: np.ndarray, xb: float, zb: float, al: float, xbd: float,
+                       zbd: float, ald: float, theta_u: float, omega_u: float, y1: float,
+                       length: float, dt: float, elastic: bool) -> None:
+    """Write the state at t = 0 into ``s``: the buoy at ``(xb, zb)`` (m, z absolute) with
+    velocity ``(xbd, zbd)`` (m/s), the cable at elevation ``al`` (rad) turning at ``ald``
+    (rad/s), the UAV at its end with pitch ``theta_u`` (rad) and rate ``omega_u`` (rad/s), the
+    thrust lag's output ``y1`` (N); the cable's ``length`` (m), the physics step ``dt`` (s).
+    The UAV's own states (``elastic``) and the difference memories follow from the rigid
+    cable's geometry; :func:`settle_cable` then stretches an elastic one."""
+    s[:] = 0.0
+    s[S_XB], s[S_ZB], s[S_AL] = xb, zb, al
+    s[S_XBD], s[S_ZBD], s[S_ALD] = xbd, zbd, ald
     s[S_TH] = theta_u
     s[S_OM] = omega_u
-    s[S_Y1] = p.motor_decay * thrust if p.options.motor_init == "authors" else thrust
-    dt = p.options.dt
-    l = p.cable.length
-    al, ald = q[2], q_dot[2]
-    xu = q[0] + l * math.cos(al)
-    zu = q[1] + l * math.sin(al)
-    vxu = q_dot[0] - l * math.sin(al) * ald
-    vzu = q_dot[1] + l * math.cos(al) * ald
-    _place_uav(s, xu, zu, vxu, vzu, dt, p.options.cable == "elastic")
-    return s
+    s[S_Y1] = y1
+    xu = xb + length * math.cos(al)
+    zu = zb + length * math.sin(al)
+    vxu = xbd - length * math.sin(al) * ald
+    vzu = zbd + length * math.cos(al) * ald
+    _place_uav(s, xu, zu, vxu, vzu, dt, elastic)
+
+
+@njit(cache=True, error_model="numpy")
+def buoy_start(waves: np.ndarray, current: float, x_b: float, mean_level: float,
+               height_above: float) -> tuple[float, float, float]:
+    """The buoy at t = 0 on the surface at rest relative to the water (spec 8): ``(z_b, v_x,
+    v_z)``, its absolute height ``height_above`` the surface at ``x_b`` (m) and the water
+    velocity at the mean level (m/s; z = H, no decay, as the authors' .m computes it)."""
+    zeta0, vx, vz, _ = sea_point(waves, current, x_b, mean_level, 0.0, mean_level)
+    return zeta0 + height_above, vx, vz
 
 
 @njit(cache=True, error_model="numpy")

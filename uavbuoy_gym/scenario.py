@@ -25,7 +25,8 @@ from pydantic.dataclasses import dataclass
 from uavbuoy_gym.hydro import steady_surge_damping
 from uavbuoy_gym.layout import pack_plant
 from uavbuoy_gym.params import STRICT, Finite, NonNegative, PlantParams, Positive, profile
-from uavbuoy_gym.sea import WAVE_STOKES, Sea, pack_sea, sea_kinematics
+from uavbuoy_gym.plant import buoy_start
+from uavbuoy_gym.sea import WAVE_STOKES, Sea, pack_sea
 from uavbuoy_gym.setpoint import SpeedProfile, pack_setpoint
 from uavbuoy_gym.spectra import IrregularSea, synthesize
 from uavbuoy_gym.wind import Wind, pack_wind
@@ -184,14 +185,10 @@ class Scenario:
     def initial_buoy(self, waves: np.ndarray | None = None
                      ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """``(q0, q0_dot)``: buoy on the surface at rest relative to the water (spec 8)."""
-        p = self.plant
-        h = p.water.mean_level
         waves = self.packed_sea() if waves is None else waves
         ic = self.initial
-        # elevation, and the water velocity at the mean level (z = H, no decay) as the
-        # authors' .m computes it
-        zeta0, vx, vz, _ = sea_kinematics(waves, self.sea.current, ic.x_b, h, 0.0, h)
-        z_b = zeta0 + ic.buoy_height_above_surface
+        z_b, vx, vz = buoy_start(waves, self.sea.current, ic.x_b, self.plant.water.mean_level,
+                                 ic.buoy_height_above_surface)
         return (ic.x_b, z_b, ic.alpha), (vx, vz, ic.alpha_dot)
 
     def initial_pitch_and_thrust(self) -> tuple[float, float]:

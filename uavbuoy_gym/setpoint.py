@@ -20,7 +20,7 @@ from uavbuoy_gym.params import STRICT, NonNegative, Positive
 
 __all__ = [
     "SpeedProfile", "pack_setpoint", "setpoint_rate", "setpoint_rate_sum", "setpoint_sum",
-    "setpoint_value",
+    "setpoint_value", "write_jumps",
 ]
 
 
@@ -58,15 +58,22 @@ def pack_setpoint(
     V-bar(0) = ``initial_output`` (m/s).
     """
     start = 0.0 if initial_output is None else initial_output - added_after
-    # plain floats: an env packs its setpoint at every reset, and numpy's calls cost more
-    # than these few subtractions
-    previous = removed_before + start
     steps = np.empty((len(profile.speeds), 2))
-    for i, (t, v) in enumerate(zip(profile.times, profile.speeds, strict=True)):
-        steps[i, 0] = t
-        steps[i, 1] = float(v) - previous
-        previous = float(v)
+    write_jumps(np.asarray(profile.times, dtype=float), np.asarray(profile.speeds, dtype=float),
+                removed_before + start, steps.reshape(-1))
     return steps, float(added_after + start), float(profile.filter_time_constant)
+
+
+@njit(cache=True, error_model="numpy")
+def write_jumps(times: np.ndarray, speeds: np.ndarray, previous: float,
+                out: np.ndarray) -> None:
+    """The (time, jump) pairs of :func:`pack_setpoint` into ``out`` (``2 n`` long): the
+    switch times (s) and each speed's step from the one before (m/s), the first from
+    ``previous`` (the water velocity the model removes, plus the filter's start)."""
+    for i in range(times.size):
+        out[2 * i] = times[i]
+        out[2 * i + 1] = speeds[i] - previous
+        previous = speeds[i]
 
 
 @njit(cache=True, error_model="numpy")

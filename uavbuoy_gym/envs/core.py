@@ -78,7 +78,14 @@ from uavbuoy_gym.measurements import (
     N_MEAS,
     measure,
 )
-from uavbuoy_gym.plant import finish_angles, plant_advance, plant_outputs
+from uavbuoy_gym.plant import (
+    buoy_start,
+    fill_initial_state,
+    finish_angles,
+    plant_advance,
+    plant_outputs,
+    settle_cable,
+)
 from uavbuoy_gym.plant_batch import (
     BLOCK_WIDTH,
     advance_rows,
@@ -87,7 +94,7 @@ from uavbuoy_gym.plant_batch import (
     scratch_size,
     widens,
 )
-from uavbuoy_gym.setpoint import setpoint_rate_sum, setpoint_sum
+from uavbuoy_gym.setpoint import setpoint_rate_sum, setpoint_sum, write_jumps
 
 # --- workspace row -----------------------------------------------------------------------
 W_S = 0
@@ -346,6 +353,52 @@ def _fill_info(row: np.ndarray, cfg: np.ndarray, out: np.ndarray) -> None:
     out[O_CABLE_SLACK] = y[Y_AXIAL] <= 0.0
     out[O_GUARD] = acc[A_GUARDED]
     out[O_N_GUARD] = acc[A_N_GUARD]
+
+
+#: an episode's start besides its sea and setpoint (EnvModel.start_vector): the buoy's x (m)
+#: and height above the surface (m), the cable's elevation (rad) and its rate (rad/s), the UAV
+#: pitch (rad) and its rate (rad/s), the thrust lag's output (N), the current (m/s), the water
+#: velocity the setpoint removes before its filter and adds back after it (m/s), 1 where the
+#: filter starts at the buoy's velocity, and the UAV height reference above the mean level (m;
+#: NaN: from the start, as Scenario.altitude_ref takes it)
+(ST_XB, ST_HEIGHT, ST_AL, ST_ALD, ST_TH, ST_OM, ST_Y1, ST_CUR, ST_REMOVED, ST_ADDED,
+ ST_FROM_BUOY, ST_ZREF) = range(12)
+N_START = 12
+
+
+@njit(cache=True, error_model="numpy")
+def start_row(row: np.ndarray, waves: np.ndarray, cfg: np.ndarray, start: np.ndarray,
+              times: np.ndarray, speeds: np.ndarray) -> None:
+    """Write an episode's start into a workspace row whose sea ``waves`` is written: the
+    state at t = 0, the setpoint's switch ``times`` (s) and ``speeds`` (m/s) as (time, jump)
+    pairs (unused pairs switch at t = inf), the current and the height reference.
+
+    The compiled form of ``Scenario.initial_buoy``, ``initial_state``, ``settle_cable``,
+    ``Scenario.packed_setpoint`` and ``Scenario.altitude_ref`` through the same functions
+    (:func:`uavbuoy_gym.plant.buoy_start`, :func:`uavbuoy_gym.plant.fill_initial_state`,
+    :func:`uavbuoy_gym.setpoint.write_jumps`): an episode start in one call, where the Python
+    path's dozen took 130 us of a training loop's ended step (8 envs, PPO).
+    """
+    p = cfg[E_P0:E_P0 + N_PLANT_PARAMS]
+    cur = start[ST_CUR]
+    h = p[P_H]
+    al = start[ST_AL]
+    zb, vx, vz = buoy_start(waves, cur, start[ST_XB], h, start[ST_HEIGHT])
+    row[:] = 0.0
+    s = row[W_S:W_S + N_STATE]
+    fill_initial_state(s, start[ST_XB], zb, al, vx, vz, start[ST_ALD], start[ST_TH],
+                       start[ST_OM], start[ST_Y1], p[P_L], p[P_DT], p[P_CABLE_ELASTIC] > 0.5)
+    settle_cable(s, p, waves, cur)
+    # pack_setpoint's filter start: at rest at the buoy's velocity, or at zero state
+    lead = vx - start[ST_ADDED] if start[ST_FROM_BUOY] > 0.5 else 0.0
+    pairs = row[W_SP:]
+    pairs[0::2] = np.inf
+    write_jumps(times, speeds, start[ST_REMOVED] + lead, pairs)
+    row[W_SPOFF] = start[ST_ADDED] + lead
+    row[W_CUR] = cur
+    zref = start[ST_ZREF]
+    # Scenario.altitude_ref: zu_bar = X0_b(2) + l sin(alpha_0), over the mean level
+    row[W_ZREF] = (zb + p[P_L] * math.sin(al)) - h if np.isnan(zref) else zref
 
 
 @njit(cache=True, error_model="numpy")

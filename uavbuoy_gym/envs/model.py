@@ -15,8 +15,8 @@ from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import EnvConfig, resolve_scenario
 from uavbuoy_gym.envs.observation import observation_entries
 from uavbuoy_gym.feasibility import feasible_speed_range
-from uavbuoy_gym.layout import N_PLANT_PARAMS, N_STATE
-from uavbuoy_gym.plant import initial_state, settle_cable
+from uavbuoy_gym.layout import N_PLANT_PARAMS
+from uavbuoy_gym.plant import initial_lag_output
 from uavbuoy_gym.scenario import ConfigError, Scenario
 from uavbuoy_gym.sea import WAVE_PHASE, Sea, WaveComponent
 from uavbuoy_gym.setpoint import SpeedProfile
@@ -53,8 +53,6 @@ class EnvModel:
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         seg_cap = math.ceil(self.episode_duration / cfg.random_setpoint.segment_duration_range[0])
         self.n_seg = max(len(self.scenario.setpoint.times), seg_cap + 1)
-        # a row's setpoint (time, jump) pairs before an episode's are written over them
-        self._no_setpoint_steps = np.tile([np.inf, 0.0], self.n_seg)
         self.cfg_vec = self._pack_config()
         self.cfg_vec[core.E_NSEG] = self.n_seg
         self.random_speed_range = self._random_speed_range()
@@ -67,6 +65,12 @@ class EnvModel:
         if cfg.random_phases and not self.scenario.irregular and self.scenario.n_components:
             self._phased_sea = self.scenario.packed_sea()
             self._phased_sea.flags.writeable = False
+        # and the rest of such an episode's start: the phases do not change the Stokes drift
+        # the setpoint removes, so the scenario's start vector and setpoint serve every one
+        # (an irregular sea is realised per episode, never the scenario's own)
+        self._start = None if self.scenario.irregular else \
+            self.start_vector(self.scenario, self.scenario.packed_sea())
+        self._setpoint_arrays = self._profile_arrays(self.scenario.setpoint)
 
     def _random_speed_range(self) -> tuple[float, float]:
         """``random_setpoint.speed_range`` cut to the speeds the sea state allows with the
@@ -156,6 +160,12 @@ class EnvModel:
     def draw_setpoint(self, rng: np.random.Generator) -> SpeedProfile:
         """A random piecewise-constant profile covering the episode, its speeds drawn from
         ``random_setpoint.speed_range`` within the sea state's feasible range."""
+        times, speeds = self._draw_setpoint_values(rng)
+        return SpeedProfile(tuple(times), tuple(speeds),
+                            self.scenario.setpoint.filter_time_constant)
+
+    def _draw_setpoint_values(self, rng: np.random.Generator) -> tuple[list[float], list[float]]:
+        # draw_setpoint's switch times (s) and speeds (m/s), without the SpeedProfile
         rs = self.config.random_setpoint
         lo, hi = self.random_speed_range
         times, speeds = [0.0], []
@@ -165,8 +175,7 @@ class EnvModel:
             if nxt >= self.episode_duration:
                 break
             times.append(nxt)
-        return SpeedProfile(tuple(times), tuple(speeds),
-                            self.scenario.setpoint.filter_time_constant)
+        return times, speeds
 
     def episode_scenario(self, rng: np.random.Generator, options: dict[str, Any]) -> Scenario:
         """The scenario of one episode: sea and setpoint drawn from ``rng``, or given.
@@ -175,14 +184,6 @@ class EnvModel:
         rad: an exact replay of any sea), ``phases`` (rad; exact for regular seas and
         equal-energy irregular ones) and ``setpoint`` (``times``, ``speeds``).
         """
-        return self._draw_episode(rng, options, False)[0]
-
-    def _draw_episode(self, rng: np.random.Generator, options: dict[str, Any],
-                      pack_drawn_phases: bool) -> tuple[Scenario, np.ndarray | None]:
-        # episode_scenario, and with pack_drawn_phases the packed sea beside it: where the
-        # episode draws only the phases of a regular sea, its Sea is then not built (the
-        # returned scenario keeps the base sea, whose phases are not the episode's)
-        packed = None
         unknown = set(options) - {"phases", "setpoint", "components"}
         if unknown:
             raise ValueError(f"reset options: unknown key {sorted(unknown)[0]!r}; allowed: "
@@ -207,12 +208,7 @@ class EnvModel:
                                      f"got {options['phases']!r}")
                 sea = sea.with_phases(phases)
             elif self.config.random_phases and not base.irregular and n:
-                phases = rng.uniform(-np.pi, np.pi, n)
-                if pack_drawn_phases:
-                    packed = self._phased_sea.copy()
-                    packed[:, WAVE_PHASE] = phases
-                else:
-                    sea = sea.with_phases(phases)
+                sea = sea.with_phases(rng.uniform(-np.pi, np.pi, n))
         if "setpoint" in options:
             sp = options["setpoint"]
             try:
@@ -230,13 +226,13 @@ class EnvModel:
             raise ValueError(f"reset options: setpoint has {len(profile.times)} segments, at "
                              f"most {self.n_seg} fit this env")
         if sea is base.sea and profile is base.setpoint:
-            return base, packed  # nothing drawn into the scenario itself: no copy to make
+            return base  # nothing drawn into the scenario itself: no copy to make
         # a shallow copy with two fields swapped: both were validated on their own, and
         # re-validating the whole scenario at every reset would cost more than the episode start
         episode = copy.copy(base)
         object.__setattr__(episode, "sea", sea)
         object.__setattr__(episode, "setpoint", profile)
-        return episode, packed
+        return episode
 
     @staticmethod
     def _given_sea(rows: Any, n: int) -> Sea:
@@ -254,36 +250,58 @@ class EnvModel:
         """``write_row(row, waves, episode_scenario(rng, {}))``, the same draws and the same
         numbers, for the episodes that same-step autoreset starts without reporting them.
 
-        Where the episodes draw only the phases of a regular sea, the episode's ``Sea`` is not
-        built and packed: its packed form is the scenario's with the drawn phases in their
-        column. The two took more than half of an episode start's 80 us (AMD EPYC, one of
-        about 120 per 3,072 steps in early PPO training).
+        Where the episodes draw only the phases of a regular sea, no episode ``Scenario`` is
+        built: the packed sea is the scenario's with the drawn phases in their column, the
+        start vector the scenario's, and a drawn setpoint goes to :func:`core.start_row` as
+        plain numbers. In a PPO loop of 8 envs the general path took about 130 us of an ended
+        step (AMD EPYC, about one step in 25 ends an episode early in training).
         """
-        sc, packed = self._draw_episode(rng, {}, True)
-        self.write_row(row, waves, sc, packed)
+        if self._phased_sea is None:
+            self.write_row(row, waves, self.episode_scenario(rng, {}))
+            return
+        waves[:] = self._phased_sea
+        waves[:, WAVE_PHASE] = rng.uniform(-np.pi, np.pi, self.scenario.n_components)
+        if self.config.setpoint == "random":
+            times, speeds = self._draw_setpoint_values(rng)
+            setpoint = (np.array(times), np.array(speeds))
+        else:
+            setpoint = self._setpoint_arrays
+        core.start_row(row, waves, self.cfg_vec, self._start, *setpoint)
 
-    def write_row(self, row: np.ndarray, waves: np.ndarray, sc: Scenario,
-                  packed: np.ndarray | None = None) -> None:
-        """Initial state, setpoint, current and waves of episode ``sc`` into one row
-        (``packed``: its packed sea, where the caller has it)."""
+    def write_row(self, row: np.ndarray, waves: np.ndarray, sc: Scenario) -> None:
+        """Initial state, setpoint, current and waves of episode ``sc`` into one row."""
         # sc is this model's scenario with another sea and setpoint (episode_scenario): the
-        # plant, wind and initial pitch are the model's
-        waves[:] = sc.packed_sea() if packed is None else packed
-        buoy = sc.initial_buoy(waves)
-        q0, qd0 = buoy
+        # plant, wind, initial conditions and pitch are the model's
+        waves[:] = sc.packed_sea()
+        start = self._start if sc is self.scenario else self.start_vector(sc, waves)
+        arrays = self._setpoint_arrays if sc.setpoint is self.scenario.setpoint \
+            else self._profile_arrays(sc.setpoint)
+        core.start_row(row, waves, self.cfg_vec, start, *arrays)
+
+    def start_vector(self, sc: Scenario, waves: np.ndarray) -> np.ndarray:
+        """The numbers :func:`core.start_row` needs of episode ``sc`` besides its setpoint,
+        with its packed sea ``waves`` (layout ``core.ST_*``)."""
+        ic = sc.initial
         theta0, thrust0 = self._pitch_thrust
-        row[:] = 0.0
-        state = row[core.W_S:core.W_S + N_STATE]
-        state[:] = initial_state(sc.plant, q0, qd0, theta0, sc.initial.omega_u, thrust0)
-        if sc.plant.options.cable == "elastic":
-            settle_cable(state, self._plant_vec, waves, sc.sea.current)
-        steps, offset, _ = sc.packed_setpoint(waves, buoy)
-        # the unused segments switch at t = inf
-        row[core.W_SP:] = self._no_setpoint_steps
-        row[core.W_SP:core.W_SP + steps.size] = steps.ravel()
-        row[core.W_SPOFF] = offset
-        row[core.W_CUR] = sc.sea.current
-        row[core.W_ZREF] = sc.altitude_ref(buoy)
+        removed, added = sc.setpoint_offsets(waves)
+        v = np.empty(core.N_START)
+        v[core.ST_XB] = ic.x_b
+        v[core.ST_HEIGHT] = ic.buoy_height_above_surface
+        v[core.ST_AL] = ic.alpha
+        v[core.ST_ALD] = ic.alpha_dot
+        v[core.ST_TH] = theta0
+        v[core.ST_OM] = ic.omega_u
+        v[core.ST_Y1] = initial_lag_output(sc.plant, thrust0)
+        v[core.ST_CUR] = sc.sea.current
+        v[core.ST_REMOVED] = removed
+        v[core.ST_ADDED] = added
+        v[core.ST_FROM_BUOY] = sc.plant.options.setpoint_starts_at_buoy_velocity
+        v[core.ST_ZREF] = np.nan if sc.altitude_reference is None else sc.altitude_reference
+        return v
+
+    @staticmethod
+    def _profile_arrays(profile: SpeedProfile) -> tuple[np.ndarray, np.ndarray]:
+        return np.array(profile.times, dtype=float), np.array(profile.speeds, dtype=float)
 
     @staticmethod
     def episode_info(sc: Scenario) -> dict[str, Any]:
