@@ -15,7 +15,6 @@ from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import EnvConfig, resolve_scenario
 from uavbuoy_gym.envs.observation import observation_entries
 from uavbuoy_gym.feasibility import feasible_speed_range
-from uavbuoy_gym.layout import N_PLANT_PARAMS
 from uavbuoy_gym.plant import initial_lag_output
 from uavbuoy_gym.scenario import ConfigError, Scenario
 from uavbuoy_gym.sea import WAVE_PHASE, Sea, WaveComponent
@@ -56,8 +55,7 @@ class EnvModel:
         self.cfg_vec = self._pack_config()
         self.cfg_vec[core.E_NSEG] = self.n_seg
         self.random_speed_range = self._random_speed_range()
-        # what every episode starts from, whatever it draws: packed once here, not per reset
-        self._plant_vec = self.cfg_vec[core.E_P0:core.E_P0 + N_PLANT_PARAMS]
+        # the initial pitch and thrust of every episode, whatever it draws: once here
         self._pitch_thrust = self.scenario.initial_pitch_and_thrust()
         # a regular sea whose episodes draw only their phases: every episode's packed sea is
         # this one with another phase column (restart_row)
@@ -65,9 +63,10 @@ class EnvModel:
         if cfg.random_phases and not self.scenario.irregular and self.scenario.n_components:
             self._phased_sea = self.scenario.packed_sea()
             self._phased_sea.flags.writeable = False
-        # and the rest of such an episode's start: the phases do not change the Stokes drift
-        # the setpoint removes, so the scenario's start vector and setpoint serve every one
-        # (an irregular sea is realised per episode, never the scenario's own)
+        # the scenario's start vector and setpoint arrays (core.start_row): every episode
+        # whose sea differs from the scenario's in its phases only, or not at all, starts from
+        # them, the phases not changing the Stokes drift the setpoint removes (an irregular
+        # sea is realised per episode, never the scenario's own)
         self._start = None if self.scenario.irregular else \
             self.start_vector(self.scenario, self.scenario.packed_sea())
         self._setpoint_arrays = self._profile_arrays(self.scenario.setpoint)
