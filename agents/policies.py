@@ -26,20 +26,37 @@ from uavbuoy_gym.params import PlantParams
 __all__ = ["FSVCPolicy", "PIDPolicy", "ReferencePolicy"]
 
 
-@njit(cache=False, error_model="numpy")  # a dispatcher argument: see uavbuoy_gym.simulation._run
+@njit(inline="always", error_model="numpy")
 def _batch_law(law, obs, scales, columns, gains, states, out):
     # the measurements and the law of every row in one compiled call: the residual env asks
-    # for its reference commands at every step
+    # for its reference commands at every step. Inlined into the per-law functions below, so
+    # that the law is a global there, never a dispatcher passed as an argument
     meas = np.zeros(N_MEAS)
     for b in range(obs.shape[0]):
         fill_measurements(obs[b], scales, columns, meas)
         law(meas, gains, states[b], out[b])
 
 
+# numba's dispatch of a dispatcher argument from Python took about 7 us of a call (8 envs:
+# 9.1 us for 1.6 us of work), and a compiled function that passes one on is not cached
+
+@njit(cache=True, error_model="numpy")
+def _fsvc_rows(obs, scales, columns, gains, states, out):
+    _batch_law(fsvc_law, obs, scales, columns, gains, states, out)
+
+
+@njit(cache=True, error_model="numpy")
+def _pid_rows(obs, scales, columns, gains, states, out):
+    _batch_law(pid_law, obs, scales, columns, gains, states, out)
+
+
 class ReferencePolicy:
     """A compiled control law acting on the env's observations."""
 
     law: ClassVar[Callable[..., None]]
+    #: ``rows(obs, scales, columns, gains, states, out)``: the measurements and ``law`` of every
+    #: row of a batch, compiled with ``law`` in it
+    rows: ClassVar[Callable[..., None]]
     state_size: ClassVar[int]
     default_gains: ClassVar[Callable[[], Any]]
 
@@ -93,7 +110,7 @@ class ReferencePolicy:
         """Physical commands ``(batch, 2)`` = (u_1c in N, theta_c in rad); updates ``state``."""
         obs = np.ascontiguousarray(np.atleast_2d(observation), dtype=np.float64)
         out = np.zeros((obs.shape[0], 8))
-        _batch_law(type(self).law, obs, self._scales, self._columns, self._packed, state, out)
+        self.rows(obs, self._scales, self._columns, self._packed, state, out)
         return out[:, :2]
 
     def command(self, observation: np.ndarray) -> tuple[float, float]:
@@ -146,6 +163,7 @@ class FSVCPolicy(ReferencePolicy):
     water-relative velocity, immersion and buoy pitch."""
 
     law = fsvc_law
+    rows = staticmethod(_fsvc_rows)
     state_size = N_FSVC_STATE
     default_gains = FSVCGains.steady_start
 
@@ -155,5 +173,6 @@ class PIDPolicy(ReferencePolicy):
     its reference, V-bar, UAV pitch."""
 
     law = pid_law
+    rows = staticmethod(_pid_rows)
     state_size = N_PID_STATE
     default_gains = PIDGains

@@ -355,6 +355,23 @@ def _fill_info(row: np.ndarray, cfg: np.ndarray, out: np.ndarray) -> None:
     out[O_N_GUARD] = acc[A_N_GUARD]
 
 
+@njit(cache=True, error_model="numpy")
+def show_reference(ws: np.ndarray, obs: np.ndarray, cmd: np.ndarray, rows: np.ndarray,
+                   cfg: np.ndarray, i_thrust: int, i_pitch: int) -> None:
+    """The residual mode's reference commands ``cmd[j]`` (thrust in N, pitch in rad) for env
+    ``rows[j]``: into its workspace row, which the next step adds the correction to, and,
+    scaled as ``thrust_pitch`` actions are, into its observation entries ``i_thrust`` and
+    ``i_pitch`` (``ref_action_0``, ``ref_action_1``)."""
+    lo = cfg[E_U1_LO]
+    hi = cfg[E_U1_HI]
+    for j in range(rows.size):
+        b = rows[j]
+        ws[b, W_REF] = cmd[j, 0]
+        ws[b, W_REF + 1] = cmd[j, 1]
+        obs[b, i_thrust] = (cmd[j, 0] - lo) / (hi - lo) * 2.0 - 1.0
+        obs[b, i_pitch] = cmd[j, 1] / cfg[E_PITCH_RANGE]
+
+
 #: an episode's start besides its sea and setpoint (EnvModel.start_vector): the buoy's x (m)
 #: and height above the surface (m), the cable's elevation (rad) and its rate (rad/s), the UAV
 #: pitch (rad) and its rate (rad/s), the thrust lag's output (N), the current (m/s), the water

@@ -32,6 +32,8 @@ REFERENCE_POLICY_GROUP = "uavbuoy_gym.reference_policies"
 # a step's info starts as a copy of this, whose values are then written over: a dict made
 # at its full size costs less than one that grows key by key (0.5 of 3.2 us on the AMD EPYC)
 _INFO_TEMPLATE = dict.fromkeys((*core.INFO_KEYS, "termination_reason"))
+#: the single env's one row, for the kernels that take a list of rows
+_ROW0 = np.zeros(1, dtype=np.int64)
 
 
 def load_reference_policy(name: str, env: UAVBuoyEnv) -> Any:
@@ -193,14 +195,10 @@ class UAVBuoyEnv(gym.Env):
 
     def _update_reference(self) -> None:
         """Reference command for the next step, shown to the agent in the observation."""
-        u1c, theta_c = self._reference.command(self._obs[0])
-        lo, hi = self.config.thrust_range
-        self._ws[0, core.W_REF] = u1c
-        self._ws[0, core.W_REF + 1] = theta_c
-        a0 = (u1c - lo) / (hi - lo) * 2.0 - 1.0
-        a1 = theta_c / self.config.pitch_range
-        self._obs[0, self.observation_index["ref_action_0"]] = a0
-        self._obs[0, self.observation_index["ref_action_1"]] = a1
+        cmd = np.array([self._reference.command(self._obs[0])])
+        core.show_reference(self._ws, self._obs, cmd, _ROW0, self._cfg_vec,
+                            self.observation_index["ref_action_0"],
+                            self.observation_index["ref_action_1"])
         self._last_obs = self._obs[0].copy()
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:

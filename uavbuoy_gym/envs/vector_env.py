@@ -93,6 +93,9 @@ class UAVBuoyVectorEnv(VectorEnv):
             from uavbuoy_gym.envs.uavbuoy_env import load_reference_policy
 
             self._reference = load_reference_policy(cfg.residual_reference, self)
+            self._every_row = np.arange(num_envs)
+            self._reference_entries = (self.observation_index["ref_action_0"],
+                                       self.observation_index["ref_action_1"])
 
     @property
     def unwrapped(self) -> UAVBuoyVectorEnv:
@@ -122,7 +125,7 @@ class UAVBuoyVectorEnv(VectorEnv):
         """Reference commands of the envs in ``rows`` for their next step, shown in the
         observation (an env whose episode just ended keeps its last ones, as the single env)."""
         if rows.all():
-            idx = slice(None)  # the usual step: views, not copies of every env's rows
+            idx = self._every_row  # the usual step: views, not copies of every env's rows
             cmd = self._reference.commands(self._obs, self._ref_state)
         else:
             idx = np.flatnonzero(rows)
@@ -131,12 +134,8 @@ class UAVBuoyVectorEnv(VectorEnv):
             state = self._ref_state[idx]
             cmd = self._reference.commands(self._obs[idx], state)
             self._ref_state[idx] = state
-        lo, hi = self.config.thrust_range
-        self._ws[idx, core.W_REF] = cmd[:, 0]
-        self._ws[idx, core.W_REF + 1] = cmd[:, 1]
-        ix = self.observation_index
-        self._obs[idx, ix["ref_action_0"]] = (cmd[:, 0] - lo) / (hi - lo) * 2.0 - 1.0
-        self._obs[idx, ix["ref_action_1"]] = cmd[:, 1] / self.config.pitch_range
+        core.show_reference(self._ws, self._obs, cmd, idx, self.model.cfg_vec,
+                            *self._reference_entries)
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
