@@ -37,6 +37,12 @@ def _batch_law(law, obs, scales, columns, gains, states, out):
         law(meas, gains, states[b], out[b])
 
 
+@njit(cache=False, error_model="numpy")  # a dispatcher argument: see uavbuoy_gym.simulation._run
+def _law_rows(law, obs, scales, columns, gains, states, out):
+    # for a law without a batch function of its own (ReferencePolicy.rows)
+    _batch_law(law, obs, scales, columns, gains, states, out)
+
+
 # numba's dispatch of a dispatcher argument from Python took about 7 us of a call (8 envs:
 # 9.1 us for 1.6 us of work), and a compiled function that passes one on is not cached
 
@@ -55,8 +61,9 @@ class ReferencePolicy:
 
     law: ClassVar[Callable[..., None]]
     #: ``rows(obs, scales, columns, gains, states, out)``: the measurements and ``law`` of every
-    #: row of a batch, compiled with ``law`` in it
-    rows: ClassVar[Callable[..., None]]
+    #: row of a batch, compiled with ``law`` in it; None: ``law`` goes to a generic batch
+    #: function as an argument, at a few microseconds more per call
+    rows: ClassVar[Callable[..., None] | None] = None
     state_size: ClassVar[int]
     default_gains: ClassVar[Callable[[], Any]]
 
@@ -110,7 +117,10 @@ class ReferencePolicy:
         """Physical commands ``(batch, 2)`` = (u_1c in N, theta_c in rad); updates ``state``."""
         obs = np.ascontiguousarray(np.atleast_2d(observation), dtype=np.float64)
         out = np.zeros((obs.shape[0], 8))
-        self.rows(obs, self._scales, self._columns, self._packed, state, out)
+        if self.rows is None:
+            _law_rows(type(self).law, obs, self._scales, self._columns, self._packed, state, out)
+        else:
+            self.rows(obs, self._scales, self._columns, self._packed, state, out)
         return out[:, :2]
 
     def command(self, observation: np.ndarray) -> tuple[float, float]:

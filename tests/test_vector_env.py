@@ -143,6 +143,26 @@ def test_reference_policies_batched():
             assert np.array_equal(s_obs[i], obs[i])
 
 
+@pytest.mark.parametrize("name", ["FSVCPolicy", "PIDPolicy"])
+def test_reference_policy_without_its_own_batch_function(name):
+    """A ReferencePolicy subclass that names only its law (``rows = None``) gets the same
+    commands and controller states, through the generic batch function, as the shipped class
+    with its law compiled into its own."""
+    import agents.policies
+
+    shipped = getattr(agents.policies, name)
+    generic = type("Generic", (shipped,), {"rows": None})
+    venv = UAVBuoyVectorEnv(3)
+    obs, _ = venv.reset(seed=0)
+    a, b = shipped.for_env(venv), generic.for_env(venv)
+    sa, sb = a.initial_state(3), b.initial_state(3)
+    for _ in range(20):
+        ca, cb = a.commands(obs, sa), b.commands(obs, sb)
+        assert np.array_equal(ca, cb) and np.array_equal(sa, sb)
+        obs = venv.step(np.tile([-0.45, 0.0], (3, 1)))[0]
+    assert np.any(sa != 0.0)
+
+
 def test_sb3_adapter_same_step_reset_and_ppo_smoke():
     sb3 = pytest.importorskip("stable_baselines3")
     from agents.vec_env import NativeVecEnv, make_sb3_vec_env
