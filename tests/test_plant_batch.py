@@ -85,8 +85,11 @@ def test_rows_equal_the_single_state_step_bit_for_bit(cable, substeps, n):
     crossed = False
     for _ in range(10):
         before = ref[2, W_S:W_S + N_STATE].copy()
-        plant_batch.advance_rows(S, Y, p, waves, cur, u1c, u2c, active, scratch)
-        plant_batch.outputs_rows(S, Y, p, waves, cur, active, scratch)
+        # angles=True given, not left to its default: an omitted argument is another
+        # specialisation of the widened step, minutes of compiling from a cold cache, where
+        # True shares the env's (angles=False) one
+        plant_batch.advance_rows(S, Y, p, waves, cur, u1c, u2c, active, scratch, True)
+        plant_batch.outputs_rows(S, Y, p, waves, cur, active, scratch, True)
         for b in range(n):
             if active[b]:
                 s, y = ref[b, W_S:W_S + N_STATE], ref[b, W_Y:W_Y + N_OUTPUTS]
@@ -127,8 +130,8 @@ def test_angles_left_to_the_end_are_the_ones_every_substep_takes(cable, n):
     for _ in range(10):
         plant_batch.advance_rows(S, Y, p, waves, cur, u1c, u2c, active, scratch, False)
         plant_batch.outputs_rows(S, Y, p, waves, cur, active, scratch, False)
-        plant_batch.advance_rows(S_ref, Y_ref, p, waves, cur, u1c, u2c, active, scratch)
-        plant_batch.outputs_rows(S_ref, Y_ref, p, waves, cur, active, scratch)
+        plant_batch.advance_rows(S_ref, Y_ref, p, waves, cur, u1c, u2c, active, scratch, True)
+        plant_batch.outputs_rows(S_ref, Y_ref, p, waves, cur, active, scratch, True)
         assert np.array_equal(ws[:, kept], ref[:, kept])
         # the slope's tangent and the pitch's sine stand in for the two angles
         np.testing.assert_allclose(Y[:, Y_THW], np.tan(Y_ref[:, Y_THW]), rtol=1e-14, atol=1e-15)
