@@ -59,21 +59,25 @@ def pack_setpoint(
     """
     start = 0.0 if initial_output is None else initial_output - added_after
     steps = np.empty((len(profile.speeds), 2))
-    write_jumps(np.asarray(profile.times, dtype=float), np.asarray(profile.speeds, dtype=float),
-                removed_before + start, steps.reshape(-1))
-    return steps, float(added_after + start), float(profile.filter_time_constant)
+    offset = write_jumps(np.asarray(profile.times, dtype=float),
+                         np.asarray(profile.speeds, dtype=float), removed_before, added_after,
+                         start, steps.reshape(-1))
+    return steps, offset, float(profile.filter_time_constant)
 
 
 @njit(cache=True, error_model="numpy")
-def write_jumps(times: np.ndarray, speeds: np.ndarray, previous: float,
-                out: np.ndarray) -> None:
+def write_jumps(times: np.ndarray, speeds: np.ndarray, removed_before: float,
+                added_after: float, start: float, out: np.ndarray) -> float:
     """The (time, jump) pairs of :func:`pack_setpoint` into ``out`` (``2 n`` long): the
-    switch times (s) and each speed's step from the one before (m/s), the first from
-    ``previous`` (the water velocity the model removes, plus the filter's start)."""
+    switch times (s) and each speed's step from the one before (m/s), the first from the
+    water velocity removed before the filter plus the filter's ``start`` (its output at rest
+    minus ``added_after``, or 0 for a zero state). Returns the offset added after it (m/s)."""
+    previous = removed_before + start
     for i in range(times.size):
         out[2 * i] = times[i]
         out[2 * i + 1] = speeds[i] - previous
         previous = speeds[i]
+    return added_after + start
 
 
 @njit(cache=True, error_model="numpy")

@@ -410,8 +410,7 @@ def start_row(row: np.ndarray, waves: np.ndarray, cfg: np.ndarray, start: np.nda
     lead = vx - start[ST_ADDED] if start[ST_FROM_BUOY] > 0.5 else 0.0
     pairs = row[W_SP:]
     pairs[0::2] = np.inf
-    write_jumps(times, speeds, start[ST_REMOVED] + lead, pairs)
-    row[W_SPOFF] = start[ST_ADDED] + lead
+    row[W_SPOFF] = write_jumps(times, speeds, start[ST_REMOVED], start[ST_ADDED], lead, pairs)
     row[W_CUR] = cur
     zref = start[ST_ZREF]
     # Scenario.altitude_ref: zu_bar = X0_b(2) + l sin(alpha_0), over the mean level

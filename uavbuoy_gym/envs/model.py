@@ -59,16 +59,17 @@ class EnvModel:
         self._pitch_thrust = self.scenario.initial_pitch_and_thrust()
         # a regular sea whose episodes draw only their phases: every episode's packed sea is
         # this one with another phase column (restart_row)
+        packed = None if self.scenario.irregular else self.scenario.packed_sea()
+        if packed is not None:
+            packed.flags.writeable = False
         self._phased_sea: np.ndarray | None = None
-        if cfg.random_phases and not self.scenario.irregular and self.scenario.n_components:
-            self._phased_sea = self.scenario.packed_sea()
-            self._phased_sea.flags.writeable = False
+        if cfg.random_phases and packed is not None and self.scenario.n_components:
+            self._phased_sea = packed
         # the scenario's start vector and setpoint arrays (core.start_row): every episode
         # whose sea differs from the scenario's in its phases only, or not at all, starts from
         # them, the phases not changing the Stokes drift the setpoint removes (an irregular
         # sea is realised per episode, never the scenario's own)
-        self._start = None if self.scenario.irregular else \
-            self.start_vector(self.scenario, self.scenario.packed_sea())
+        self._start = None if packed is None else self.start_vector(self.scenario, packed)
         self._setpoint_arrays = self._profile_arrays(self.scenario.setpoint)
 
     def _random_speed_range(self) -> tuple[float, float]:

@@ -125,7 +125,7 @@ class UAVBuoyVectorEnv(VectorEnv):
         """Reference commands of the envs in ``rows`` for their next step, shown in the
         observation (an env whose episode just ended keeps its last ones, as the single env)."""
         if rows.all():
-            idx = self._every_row  # the usual step: views, not copies of every env's rows
+            idx = self._every_row  # the usual step: the whole arrays, not copies of rows
             cmd = self._reference.commands(self._obs, self._ref_state)
         else:
             idx = np.flatnonzero(rows)
