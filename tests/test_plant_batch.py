@@ -85,9 +85,6 @@ def test_rows_equal_the_single_state_step_bit_for_bit(cable, substeps, n):
     crossed = False
     for _ in range(10):
         before = ref[2, W_S:W_S + N_STATE].copy()
-        # angles=True given, not left to its default: an omitted argument is another
-        # specialisation of the widened step, minutes of compiling from a cold cache, where
-        # True shares the env's (angles=False) one
         plant_batch.advance_rows(S, Y, p, waves, cur, u1c, u2c, active, scratch, True)
         plant_batch.outputs_rows(S, Y, p, waves, cur, active, scratch, True)
         for b in range(n):

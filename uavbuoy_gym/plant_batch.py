@@ -415,10 +415,11 @@ def _refined(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float, 
 @njit(cache=True, error_model="numpy")
 def advance_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
                  current: np.ndarray, u1c: np.ndarray, u2c: np.ndarray, active: np.ndarray,
-                 scratch: np.ndarray, angles: bool = True) -> None:
+                 scratch: np.ndarray, angles: bool) -> None:
     """:func:`uavbuoy_gym.plant.plant_advance` of every active env under the commands
     ``u1c`` (N), ``u2c`` (N m); ``Y`` holds their outputs at the current state. ``angles``
-    as there."""
+    as there, but required: a default left out would be another specialisation of the
+    widened step, minutes of compiling from a cold cache."""
     if widens(p, S.shape[0]):
         _elastic_rows(S, Y, p, waves, current, u1c, u2c, active, scratch, angles)
         return
@@ -430,8 +431,9 @@ def advance_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
 @njit(cache=True, error_model="numpy")
 def outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
                  current: np.ndarray, active: np.ndarray, scratch: np.ndarray,
-                 angles: bool = True) -> None:
-    """:func:`uavbuoy_gym.plant.plant_outputs` of every active env (``angles`` as there)."""
+                 angles: bool) -> None:
+    """:func:`uavbuoy_gym.plant.plant_outputs` of every active env (``angles`` as in
+    :func:`advance_rows`)."""
     if widens(p, S.shape[0]):
         _elastic_outputs_rows(S, Y, p, waves.shape[1], current, active, scratch, angles)
         return
