@@ -55,6 +55,7 @@ class NativeVecEnv(VecEnv):
         super().__init__(num_envs, self.venv.single_observation_space,
                          self.venv.single_action_space)
         self._actions: np.ndarray | None = None
+        self._cost_column = self.venv.output_column("cost")
         self._first_seed = seed
         self.episode_statistics = episode_statistics
         self.t_start = time.time()
@@ -74,25 +75,27 @@ class NativeVecEnv(VecEnv):
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         # the arrays only: SB3 reads these few info entries, the others are not built
-        obs, rewards, terminated, truncated = self.venv.step_arrays(self._actions)
+        venv = self.venv
+        obs, rewards, terminated, truncated = venv.step_arrays(self._actions, np.float32)
+        # read from the outputs table: in a training loop every call of the step is
+        # measurable (it runs from cold caches)
+        infos: list[dict[str, Any]] = [
+            {"cost": c} for c in venv.outputs[:, self._cost_column].tolist()]
         # n_ended: the kernel's count, cheaper than reducing the flags at every step
-        ended = self.venv.n_ended
-        dones = terminated | truncated if ended else terminated
-        infos: list[dict[str, Any]] = [{"cost": c} for c in
-                                       self.venv.step_outputs("cost").tolist()]
-        if ended:
-            t = round(time.time() - self.t_start, 6)
-            for i, success, reason, ret, length in self.venv.ended_episodes(dones, terminated):
-                info = infos[i]
-                if self.episode_statistics:
-                    info["episode"] = {"r": ret, "l": length, "t": t}
-                info["terminal_observation"] = obs[i].copy()
-                # the episode ended, and not by a constraint (reason None): the time limit
-                info["TimeLimit.truncated"] = reason is None
-                info["is_success"] = success
-                info["termination_reason"] = reason
-            obs = self.venv.restart(dones)
-        return obs, rewards.astype(np.float32), dones, infos
+        if not venv.n_ended:
+            return obs, rewards, terminated, infos
+        dones = terminated | truncated
+        t = round(time.time() - self.t_start, 6)
+        for i, success, reason, ret, length in venv.ended_episodes(dones, terminated):
+            info = infos[i]
+            if self.episode_statistics:
+                info["episode"] = {"r": ret, "l": length, "t": t}
+            info["terminal_observation"] = obs[i].copy()
+            # the episode ended, and not by a constraint (reason None): the time limit
+            info["TimeLimit.truncated"] = reason is None
+            info["is_success"] = success
+            info["termination_reason"] = reason
+        return venv.restart(dones), rewards, dones, infos
 
     def close(self) -> None:
         self.venv.close()

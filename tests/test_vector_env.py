@@ -107,6 +107,25 @@ def test_vector_bad_input():
         UAVBuoyVectorEnv(2, contol_frequency=50)
 
 
+def test_step_arrays_and_the_outputs_table_give_what_step_gives():
+    # the adapters' path: step_arrays (rewards in the dtype asked for) and the info entries
+    # read from the outputs table, against step() of an env seeded the same
+    a, b = UAVBuoyVectorEnv(3), UAVBuoyVectorEnv(3)
+    a.reset(seed=4)
+    b.reset(seed=4)
+    act = np.array([[-0.45, 0.0], [-0.4, 0.1], [-0.5, -0.1]])
+    for _ in range(3):
+        obs, rew, term, trunc, info = a.step(act)
+        obs2, rew2, term2, trunc2 = b.step_arrays(act, np.float32)
+        assert np.array_equal(obs, obs2) and rew2.dtype == np.float32
+        assert np.array_equal(rew.astype(np.float32), rew2)
+        assert np.array_equal(term, term2) and np.array_equal(trunc, trunc2)
+        for key in ("cost", "tension", "V"):
+            assert np.array_equal(b.outputs[:, b.output_column(key)], info[key]), key
+    with pytest.raises(KeyError, match="'tensoin' is not an info entry; allowed: .*tension"):
+        b.output_column("tensoin")
+
+
 def test_threaded_kernel_matches_serial():
     a = UAVBuoyVectorEnv(8, threads=True)
     b = UAVBuoyVectorEnv(8, threads=False)

@@ -78,6 +78,10 @@ class UAVBuoyVectorEnv(VectorEnv):
         self._n_autoreset = 0  # how many of them are set
         #: how many envs ended an episode (terminated or truncated) in the last step
         self.n_ended = 0
+        #: the last step's outputs, one row per env (read only; the next step overwrites
+        #: them): the info entries, each in its :meth:`output_column`, and the reward
+        #: and end flags
+        self.outputs = self._out
         self._was_reset = False
         self._all = np.ones(num_envs, dtype=np.bool_)
         # the envs that started a new episode in the last step, and what they drew
@@ -87,6 +91,13 @@ class UAVBuoyVectorEnv(VectorEnv):
         # blocks of rows for numba's threads (0: one thread, no parallel region)
         self._blocks = core.parallel_blocks(num_envs, numba.get_num_threads()) \
             if use_threads else 0
+        # the kernel and its arguments when every env steps, the usual step: one tuple read
+        # in place of nine attributes (in a training loop each Python operation of the step
+        # runs from cold caches)
+        self._kernel = core.step_rows_parallel if self._blocks else core.step_rows
+        self._step_all = (self._ws, model.cfg_vec, self._waves, self._act, self._obs, self._out,
+                          self._all, self._work, self._flags, *((self._blocks,) if self._blocks
+                                                               else ()))
         self._reference = None
         self._ref_state = None
         if model.residual:
@@ -165,69 +176,89 @@ class UAVBuoyVectorEnv(VectorEnv):
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                                   dict[str, Any]]:
+        self._episodes = []  # step_arrays lists those it starts
         obs, rewards, terminated, truncated = self.step_arrays(actions)
         infos = self._infos(self._all, terminated, truncated)
         if self._episodes:
             self._add_episode_infos(infos, self._resetting, self._episodes)
         return obs, rewards, terminated, truncated, infos
 
-    def step_arrays(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                        np.ndarray]:
+    def step_arrays(self, actions: np.ndarray, reward_dtype: type = np.float64
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`step` without building the infos (for adapters that read only a few
-        entries, see :meth:`step_outputs`): observations, rewards, terminated, truncated."""
+        entries from :attr:`outputs`): observations, rewards (as ``reward_dtype``; SB3's
+        ``VecEnv`` takes float32), terminated, truncated."""
+        if self._n_autoreset or not self._was_reset:
+            return self._step_restarting(actions, reward_dtype)
+        # no env restarts in this step, and usually none ends: the step of same-step
+        # autoreset adapters, which restart the envs themselves, in the fewest Python
+        # operations and calls (in a training loop each runs from cold caches)
+        try:
+            self._act[:] = actions
+        except (ValueError, TypeError):
+            raise self._shape_error(actions) from None
+        bad, ended = self._kernel(*self._step_all)
+        self.n_ended = ended
+        if bad >= 0 or ended or self._reference is not None:
+            return self._step_outcome(bad, ended, reward_dtype)
+        # the kernel's count spares reading the flags, which costs more than the zeros; the
+        # autoreset mask stays all False
+        return (self._obs.copy(), self._out[:, core.O_REWARD].astype(reward_dtype),
+                np.zeros(self.num_envs, dtype=np.bool_), np.zeros(self.num_envs, dtype=np.bool_))
+
+    def _step_restarting(self, actions: np.ndarray, reward_dtype: type
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        # step_arrays where envs whose episode ended last step start a new one instead of
+        # stepping (NEXT_STEP autoreset): reward 0, not terminated, their action ignored
         if not self._was_reset:
             # the workspace holds no state yet: its zeros would end every env as a numerical
             # failure (0/0 in the cable direction)
             raise RuntimeError("call reset() before step()")
+        resetting = self._autoreset.copy()
         try:
             self._act[:] = actions
         except (ValueError, TypeError):
-            raise ValueError(f"actions must have shape ({self.num_envs}, 2), got "
-                             f"{np.shape(actions)}") from None
-        resetting = self._autoreset
-        # envs whose episode ended last step start a new one instead of stepping (NEXT_STEP
-        # autoreset); same-step adapters restart them themselves, so usually none is pending
-        pending = self._n_autoreset > 0
-        stepping = ~resetting if pending else self._all
-        if self._blocks:
-            bad, ended = core.step_rows_parallel(self._ws, self.model.cfg_vec, self._waves,
-                                                 self._act, self._obs, self._out, stepping,
-                                                 self._work, self._flags, self._blocks)
-        else:
-            bad, ended = core.step_rows(self._ws, self.model.cfg_vec, self._waves, self._act,
-                                        self._obs, self._out, stepping, self._work, self._flags)
+            raise self._shape_error(actions) from None
+        bad, ended = self._kernel(*self._step_all[:6], ~resetting, *self._step_all[7:])
+        self.n_ended = ended
+        return self._step_outcome(bad, ended, reward_dtype, resetting)
+
+    def _step_outcome(self, bad: int, ended: int, reward_dtype: type,
+                      resetting: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        # step_arrays' results after the kernel's step: ``bad``, the first env with a NaN or
+        # inf action (-1: none); the envs whose episode ended (``ended`` of them) flagged for
+        # the next step's autoreset; the reference's next commands; ``resetting``, the envs
+        # that did not step but start a new episode
         if bad >= 0:
             raise ValueError(f"actions[{bad}] contains NaN or inf: {self._act[bad].tolist()}")
-        rewards = self._out[:, core.O_REWARD].copy()
-        if ended or pending:
-            terminated = self._out[:, core.O_TERMINATED] > 0.5
-            truncated = self._out[:, core.O_TRUNCATED] > 0.5
-            if pending:
-                resetting = resetting.copy()
-                self._episodes = self._start_episodes(resetting, None)
-                terminated[resetting] = False
-                truncated[resetting] = False
-                rewards[resetting] = 0.0
-            else:
-                self._episodes = []
-            done = self._autoreset = terminated | truncated
-        else:
-            # the usual step (no episode ended, none started): the kernel's count spares
-            # reading the two columns, which in a training loop costs more than the zeros;
-            # the autoreset mask stays all False
-            terminated = np.zeros(self.num_envs, dtype=np.bool_)
-            truncated = np.zeros(self.num_envs, dtype=np.bool_)
-            self._episodes = []
-            done = self._autoreset
-        self._resetting = resetting
-        self.n_ended = self._n_autoreset = ended
+        rewards = self._out[:, core.O_REWARD].astype(reward_dtype)
+        terminated = self._out[:, core.O_TERMINATED] > 0.5
+        truncated = self._out[:, core.O_TRUNCATED] > 0.5
+        if resetting is not None:
+            self._episodes = self._start_episodes(resetting, None)
+            self._resetting = resetting
+            terminated[resetting] = False
+            truncated[resetting] = False
+            rewards[resetting] = 0.0
+        done = self._autoreset = terminated | truncated
+        self._n_autoreset = ended
         if self._reference is not None:
             self._update_reference(~done)
         return self._obs.copy(), rewards, terminated, truncated
 
-    def step_outputs(self, key: str) -> np.ndarray:
-        """One ``info`` entry of the last step for every env (a copy), without the others."""
-        return self._out[:, _INFO_COLUMN[key]].copy()
+    def _shape_error(self, actions: Any) -> ValueError:
+        return ValueError(f"actions must have shape ({self.num_envs}, 2), got "
+                          f"{np.shape(actions)}")
+
+    @staticmethod
+    def output_column(key: str) -> int:
+        """The column of :attr:`outputs` that holds the ``info`` entry ``key``."""
+        try:
+            return _INFO_COLUMN[key]
+        except KeyError:
+            raise KeyError(f"{key!r} is not an info entry; allowed: "
+                           f"{', '.join(core.INFO_KEYS)}") from None
 
     def termination_reasons(self, terminated: np.ndarray) -> np.ndarray:
         """``info["termination_reason"]`` of the last step: a name where ``terminated``, None
