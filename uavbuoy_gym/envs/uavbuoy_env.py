@@ -165,6 +165,10 @@ class UAVBuoyEnv(gym.Env):
         (self._ws, self._waves, self._obs, self._out, self._act, self._work,
          self._flags) = model.workspace(1)
         self._mask = np.ones(1, dtype=np.bool_)
+        # the kernel's arguments in one tuple (the same arrays, so it pickles with them): nine
+        # attribute reads are a measurable part of a 17 us step
+        self._step_args = (self._ws, self._cfg_vec, self._waves, self._act, self._obs,
+                           self._out, self._mask, self._work, self._flags)
         self._reference = load_reference_policy(cfg.residual_reference, self) if self.residual \
             else None
         self._renderer = None
@@ -208,8 +212,7 @@ class UAVBuoyEnv(gym.Env):
             self._act[0] = action
         except (ValueError, TypeError):
             raise ValueError(f"action must be 2 numbers, got {action!r}") from None
-        bad, _ = core.step_rows(self._ws, self._cfg_vec, self._waves, self._act, self._obs,
-                                self._out, self._mask, self._work, self._flags)
+        bad, _ = core.step_rows(*self._step_args)
         if bad >= 0:
             raise ValueError(f"action contains NaN or inf: {np.asarray(action).tolist()}")
         values = self._out[0].tolist()  # Python floats: cheaper to read than array items
