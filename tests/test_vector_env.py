@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -122,8 +124,13 @@ def test_step_arrays_and_the_outputs_table_give_what_step_gives():
         assert np.array_equal(term, term2) and np.array_equal(trunc, trunc2)
         for key in ("cost", "tension", "V"):
             assert np.array_equal(b.outputs[:, b.output_column(key)], info[key]), key
-    with pytest.raises(KeyError, match="'tensoin' is not an info entry; allowed: .*tension"):
+    with pytest.raises(KeyError, match=r"'tensoin' is not an info entry; allowed: .*tension"):
         b.output_column("tensoin")
+    # the kernel bound to the env's arrays is bound again when it is unpickled
+    c = pickle.loads(pickle.dumps(b))
+    for _ in range(2):
+        assert all(np.array_equal(x, y) for x, y in
+                   zip(b.step_arrays(act), c.step_arrays(act), strict=True))
 
 
 def test_threaded_kernel_matches_serial():

@@ -10,7 +10,10 @@ config vector ``cfg``. Few arguments keep the per-call overhead low.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -773,6 +776,24 @@ def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
         _step_any(ws[lo:hi], cfg, waves[lo:hi], actions[lo:hi], obs[lo:hi], out[lo:hi],
                   mask[lo:hi], work[lo * _WORK_ROWS:hi * _WORK_ROWS], flags[2 * lo:2 * hi])
     return -1, _count_ended(out, mask)
+
+
+def bind(kernel: Any, args: tuple) -> Callable[..., Any]:
+    """``kernel``'s compiled code for arguments of exactly the types of ``args``, to be called
+    without numba's type dispatch: what ``Dispatcher.compile`` returns for their signature
+    (loaded from the cache or compiled), the function the dispatcher itself calls once it
+    has typed the arguments.
+
+    An env binds its step kernel once to its own arrays. In a training loop the learner's
+    update leaves every cache cold, and there the dispatch of nine arguments took 3 us of
+    the 9 us an empty call costs (PPO of configs/train/ppo_direct.yaml, 2 envs, AMD EPYC);
+    warm, 1.3 against 0.8 us. The compiled code does not check what it is given: call it
+    with arguments of those types only (the same arrays, another boolean mask). Under
+    ``NUMBA_DISABLE_JIT`` this is ``kernel`` itself.
+    """
+    if not hasattr(kernel, "compile"):  # NUMBA_DISABLE_JIT: the Python function
+        return kernel
+    return kernel.compile(tuple(numba.typeof(a) for a in args))
 
 
 def parallel_blocks(n_rows: int, n_threads: int) -> int:

@@ -165,10 +165,12 @@ class UAVBuoyEnv(gym.Env):
         (self._ws, self._waves, self._obs, self._out, self._act, self._work,
          self._flags) = model.workspace(1)
         self._mask = np.ones(1, dtype=np.bool_)
-        # the kernel's arguments in one tuple (the same arrays, so it pickles with them): nine
-        # attribute reads are a measurable part of a 17 us step
+        # the kernel's arguments in one tuple (the same arrays, so it pickles with them) and
+        # its code bound to their types (core.bind): nine attribute reads and numba's
+        # dispatch were a measurable part of a 17 us step
         self._step_args = (self._ws, self._cfg_vec, self._waves, self._act, self._obs,
                            self._out, self._mask, self._work, self._flags)
+        self._kernel = core.bind(core.step_rows, self._step_args)
         self._reference = load_reference_policy(cfg.residual_reference, self) if self.residual \
             else None
         self._renderer = None
@@ -212,7 +214,7 @@ class UAVBuoyEnv(gym.Env):
             self._act[0] = action
         except (ValueError, TypeError):
             raise ValueError(f"action must be 2 numbers, got {action!r}") from None
-        bad, _ = core.step_rows(*self._step_args)
+        bad, _ = self._kernel(*self._step_args)
         if bad >= 0:
             raise ValueError(f"action contains NaN or inf: {np.asarray(action).tolist()}")
         values = self._out[0].tolist()  # Python floats: cheaper to read than array items
@@ -290,4 +292,9 @@ class UAVBuoyEnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None
         state.pop("_window", None)
+        del state["_kernel"]  # compiled code, bound again when unpickled
         return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._kernel = core.bind(core.step_rows, self._step_args)

@@ -91,13 +91,13 @@ class UAVBuoyVectorEnv(VectorEnv):
         # blocks of rows for numba's threads (0: one thread, no parallel region)
         self._blocks = core.parallel_blocks(num_envs, numba.get_num_threads()) \
             if use_threads else 0
-        # the kernel and its arguments when every env steps, the usual step: one tuple read
-        # in place of nine attributes (in a training loop each Python operation of the step
-        # runs from cold caches)
-        self._kernel = core.step_rows_parallel if self._blocks else core.step_rows
+        # the kernel's arguments when every env steps, the usual step: one tuple read in place
+        # of nine attributes (in a training loop each Python operation of the step runs from
+        # cold caches), and the kernel's code bound to their types (core.bind)
         self._step_all = (self._ws, model.cfg_vec, self._waves, self._act, self._obs, self._out,
                           self._all, self._work, self._flags, *((self._blocks,) if self._blocks
                                                                else ()))
+        self._bind_kernel()
         self._reference = None
         self._ref_state = None
         if model.residual:
@@ -107,6 +107,19 @@ class UAVBuoyVectorEnv(VectorEnv):
             self._every_row = np.arange(num_envs)
             self._reference_entries = (self.observation_index["ref_action_0"],
                                        self.observation_index["ref_action_1"])
+
+    def _bind_kernel(self) -> None:
+        self._kernel = core.bind(core.step_rows_parallel if self._blocks else core.step_rows,
+                                 self._step_all)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        del state["_kernel"]  # compiled code, bound again when unpickled
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._bind_kernel()
 
     @property
     def unwrapped(self) -> UAVBuoyVectorEnv:
