@@ -170,9 +170,14 @@ class UAVBuoyEnv(gym.Env):
         # dispatch were a measurable part of a 17 us step
         self._step_args = (self._ws, self._cfg_vec, self._waves, self._act, self._obs,
                            self._out, self._mask, self._work, self._flags)
-        self._kernel = core.bind(core.step_rows, self._step_args)
-        self._reference = load_reference_policy(cfg.residual_reference, self) if self.residual \
-            else None
+        self._bind_kernel()
+        self._reference = None
+        if self.residual:
+            # the reference's state is the env's, as the vector env keeps its envs' states
+            self._reference = load_reference_policy(cfg.residual_reference, self)
+            self._ref_state = self._reference.initial_state(1)
+            self._reference_entries = (self.observation_index["ref_action_0"],
+                                       self.observation_index["ref_action_1"])
         self._renderer = None
         self._needs_reset = True
 
@@ -190,7 +195,7 @@ class UAVBuoyEnv(gym.Env):
         self._needs_reset = False
         self._last_obs = self._obs[0].copy()
         if self._reference is not None:
-            self._reference.reset()
+            self._ref_state[:] = 0.0
             self._update_reference()
         info = self._info(False, False, self._out[0].tolist())
         info.update(self.model.episode_info(sc))
@@ -201,10 +206,9 @@ class UAVBuoyEnv(gym.Env):
 
     def _update_reference(self) -> None:
         """Reference command for the next step, shown to the agent in the observation."""
-        cmd = np.array([self._reference.command(self._obs[0])])
+        cmd = self._reference.commands(self._obs, self._ref_state)
         core.show_reference(self._ws, self._obs, cmd, _ROW0, self._cfg_vec,
-                            self.observation_index["ref_action_0"],
-                            self.observation_index["ref_action_1"])
+                            *self._reference_entries)
         self._last_obs = self._obs[0].copy()
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -297,4 +301,7 @@ class UAVBuoyEnv(gym.Env):
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
+        self._bind_kernel()
+
+    def _bind_kernel(self) -> None:
         self._kernel = core.bind(core.step_rows, self._step_args)
