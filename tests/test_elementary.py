@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from uavbuoy_gym.elementary import exp, fmax, fmin, log10, select, sincos
+from uavbuoy_gym.elementary import all_finite, exp, fma, fmax, fmin, log10, select, sincos
 
 ROOT = Path(__file__).resolve().parents[1]
 ULP = np.finfo(float).eps  # 2.2e-16
@@ -93,6 +93,45 @@ def test_selects_are_the_conditional_min_and_max(a, b):
     for g, w in zip(got, want, strict=True):
         assert (np.isnan(g) and np.isnan(w)) or (g == w and math.copysign(1, g)
                                                  == math.copysign(1, w))
+
+
+@njit
+def _all_finite(a: np.ndarray) -> bool:
+    return all_finite(a)
+
+
+@njit
+def _fma(a: float, b: float, c: float) -> float:
+    return fma(a, b, c)
+
+
+def test_all_finite_tells_every_nan_and_inf_at_any_place():
+    """all_finite is False for one NaN, inf or -inf anywhere in 44 entries (a state and an
+    output vector) and True for every finite extreme: the largest, the smallest subnormal,
+    signed zeros; compiled and as Python."""
+    finite = np.array([np.finfo(float).max, -np.finfo(float).max, 5e-324, -5e-324, 0.0, -0.0,
+                       1.0, np.finfo(float).tiny])
+    base = np.resize(finite, 44)
+    assert _all_finite(base) and all_finite.py_func(base)
+    for bad in (np.nan, np.inf, -np.inf):
+        for i in (0, 1, 21, 42, 43):
+            a = base.copy()
+            a[i] = bad
+            assert not _all_finite(a) and not all_finite.py_func(a), (bad, i)
+    assert _all_finite(np.zeros(0))
+
+
+def test_fma_rounds_once():
+    """fma(a, b, c) is a b + c rounded once: where a b is not a float, it keeps what the
+    rounded product loses; compiled and as Python the same number."""
+    a = 1.0 + 2.0**-30
+    # a^2 = 1 + 2^-29 + 2^-60: the product rounds the 2^-60 away, the fused sum keeps it
+    assert a * a - (1.0 + 2.0**-29) == 0.0
+    assert _fma(a, a, -(1.0 + 2.0**-29)) == fma(a, a, -(1.0 + 2.0**-29)) == 2.0**-60
+    rng = np.random.default_rng(1)
+    for a, b, c in rng.normal(size=(200, 3)) * 10.0 ** rng.integers(-8, 8, (200, 3)):
+        assert _fma(a, b, c) == fma(a, b, c)
+    assert math.isnan(_fma(np.nan, 1.0, 1.0)) and math.isnan(fma(np.inf, 0.0, 1.0))
 
 
 _RUN = textwrap.dedent("""

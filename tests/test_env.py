@@ -271,16 +271,19 @@ def test_termination_reasons():
 
 
 def test_step_info_holds_every_output_under_its_key():
-    """A step's info has one key per kernel output from O_COST on (in INFO_KEYS' order) and
-    termination_reason, each with the value of its column; the end of an episode adds
-    is_success."""
-    assert len(core.INFO_KEYS) == core.N_OUT - core.O_COST
+    """A step's info has one key per kernel output of the info block (the row's first N_INFO
+    entries, in INFO_KEYS' order) and termination_reason, each with the value of its column;
+    the end of an episode adds is_success. Reward, ends and reason follow the block."""
+    n_info = len(core.INFO_KEYS)
+    assert core.O_COST == 0 and n_info == core.N_INFO
+    assert sorted((core.O_REWARD, core.O_TERMINATED, core.O_TRUNCATED, core.O_REASON)) == list(
+        range(n_info, core.N_OUT))
     u = gym.make(ENV_ID).unwrapped
     u.reset(seed=0)
     _, _, term, trunc, info = u.step(np.array([-0.45, 0.0]))
     assert not (term or trunc)
     assert list(info) == [*core.INFO_KEYS, "termination_reason"]
-    assert [info[k] for k in core.INFO_KEYS] == u._out[0, core.O_COST:].tolist()
+    assert [info[k] for k in core.INFO_KEYS] == u._out[0, :core.N_INFO].tolist()
     assert info["termination_reason"] is None
     for _ in range(200):
         _, _, term, _, info = u.step(np.array([-1.0, 0.0]))

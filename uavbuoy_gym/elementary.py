@@ -23,13 +23,14 @@ from __future__ import annotations
 
 import math
 import struct
+from fractions import Fraction
 
 import numpy as np
 from llvmlite import ir
 from numba import config, njit, types
 from numba.extending import intrinsic, overload
 
-__all__ = ["exp", "fmax", "fmin", "log10", "select", "sincos"]
+__all__ = ["all_finite", "exp", "fma", "fmax", "fmin", "log10", "select", "sincos"]
 
 #: under NUMBA_DISABLE_JIT the C library's functions: the reference run
 LIBM = bool(config.DISABLE_JIT)
@@ -95,6 +96,32 @@ def _select_compiled(cond, a, b):
     return lambda cond, a, b: _select(cond, a, b)
 
 
+def fma(a: float, b: float, c: float) -> float:
+    """``a * b + c`` rounded once (IEEE-754 fusedMultiplyAdd). Compiled, the ``llvm.fma``
+    intrinsic: one instruction where the CPU has FMA, and the same number in the batched
+    step's widened loops as in the single-state one, which LLVM's own contraction of
+    ``a * b + c`` (fastmath ``contract``) does not promise. In a polynomial's Horner chain it
+    halves the latency of each term. As Python (``py_func``, tests), exact rational
+    arithmetic, whose rounding to float is the same single rounding."""
+    if math.isfinite(a) and math.isfinite(b) and math.isfinite(c):
+        return float(Fraction(a) * Fraction(b) + Fraction(c))
+    return a * b + c
+
+
+@intrinsic
+def _fma(typingctx, a, b, c):
+    def codegen(context, builder, signature, args):
+        fn = builder.module.declare_intrinsic("llvm.fma", [ir.DoubleType()] * 3)
+        return builder.call(fn, args)
+
+    return types.float64(types.float64, types.float64, types.float64), codegen
+
+
+@overload(fma, inline="always")
+def _fma_compiled(a, b, c):
+    return lambda a, b, c: _fma(a, b, c)
+
+
 # compiled code casts in a register; Python (py_func, tests) goes through struct
 @overload(_bits, inline="always")
 def _bits_compiled(x):
@@ -104,6 +131,21 @@ def _bits_compiled(x):
 @overload(_float, inline="always")
 def _float_compiled(n):
     return lambda n: _bitcast_to_float(n)
+
+
+_EXPONENT = 0x7FF0000000000000  # a float64's exponent field: all ones for inf and NaN
+
+
+@njit(cache=True, inline="always")
+def all_finite(a: np.ndarray) -> bool:
+    """Whether no entry of the 1-D array ``a`` is NaN or infinite: no exponent field all
+    ones, OR-ed over the entries' bits. Integer operations without an early exit, which
+    LLVM widens; a test and a branch per entry (``math.isfinite``) cost a physics substep
+    of the single env 44 of them."""
+    n_bad = 0
+    for i in range(a.shape[0]):
+        n_bad += (_bits(a[i]) & _EXPONENT) == _EXPONENT
+    return n_bad == 0
 
 
 # pi/2 = PIO2_1 + PIO2_2 + PIO2_3 + PIO2_3T, the first three 33 bits each, so that j * PIO2_i
@@ -139,12 +181,13 @@ def sincos(x: float) -> tuple[float, float]:
     r = ((x - j * _PIO2_1) - j * _PIO2_2) - j * _PIO2_3
     r -= j * _PIO2_3T
     z = r * r
-    s = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    # the polynomials in Horner form, one fma a term
+    s = fma(r * z, fma(z, fma(z, fma(z, fma(z, fma(z, _S6, _S5), _S4), _S3), _S2), _S1), r)
     # cos r = 1 - z/2 + z^2 C(z), summed as fdlibm does so that 1 - z/2 loses nothing
     hz = 0.5 * z
     w = 1.0 - hz
-    c = w + (((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (
-        _C5 + z * _C6))))))
+    cz = fma(z, fma(z, fma(z, fma(z, fma(z, _C6, _C5), _C4), _C3), _C2), _C1)
+    c = w + fma(z * z, cz, (1.0 - w) - hz)
     q = j - 4.0 * np.floor(0.25 * j)
     # quadrant q: (sin, cos) = (s, c), (c, -s), (-s, -c), (-c, s)
     odd = (q == 1.0) | (q == 3.0)
@@ -183,7 +226,7 @@ def exp(x: float) -> float:
     lo = j * _LN2_LO
     r = hi - lo
     z = r * r
-    c = r - z * (_P1 + z * (_P2 + z * (_P3 + z * (_P4 + z * _P5))))
+    c = fma(-z, fma(z, fma(z, fma(z, fma(z, _P5, _P4), _P3), _P2), _P1), r)
     e = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi)
     return e * _float((int(j) + 1023) << 52) + nan
 
@@ -218,8 +261,8 @@ def log10(x: float) -> float:
     s = f / (2.0 + f)
     z = s * s
     w = z * z
-    t1 = w * (_LG2 + w * (_LG4 + w * _LG6))
-    t2 = z * (_LG1 + w * (_LG3 + w * (_LG5 + w * _LG7)))
+    t1 = w * fma(w, fma(w, _LG6, _LG4), _LG2)
+    t2 = z * fma(w, fma(w, fma(w, _LG7, _LG5), _LG3), _LG1)
     hfsq = 0.5 * f * f
     log1p_f = f - (hfsq - s * (hfsq + t1 + t2))
     return e * _LOG10_2LO + log1p_f * _INV_LN10 + e * _LOG10_2HI + (x - x)

@@ -9,13 +9,12 @@ and adds it back after it.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 from pydantic import model_validator
 from pydantic.dataclasses import dataclass
 
+from uavbuoy_gym.elementary import exp
 from uavbuoy_gym.params import STRICT, NonNegative, Positive
 
 __all__ = [
@@ -106,7 +105,7 @@ def setpoint_sum(t: float, times: np.ndarray, jumps: np.ndarray, offset: float,
         r = (t - times[i]) / tau
         if r <= 0.0:
             break  # the switch times increase: the later ones have not happened yet
-        v += jumps[i] * (1.0 - (1.0 + r) * math.exp(-r))
+        v += jumps[i] * (1.0 - (1.0 + r) * exp(-r))
     return v
 
 
@@ -118,5 +117,5 @@ def setpoint_rate_sum(t: float, times: np.ndarray, jumps: np.ndarray, tau: float
         r = (t - times[i]) / tau
         if r <= 0.0:
             break
-        v += jumps[i] * r * math.exp(-r) / tau
+        v += jumps[i] * r * exp(-r) / tau
     return v

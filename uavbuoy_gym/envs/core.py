@@ -24,7 +24,7 @@ from uavbuoy_gym.constraints import (
     hanging_margin_sine,
     taut_cable_margin,
 )
-from uavbuoy_gym.elementary import exp
+from uavbuoy_gym.elementary import all_finite, exp
 from uavbuoy_gym.layout import (
     N_OUTPUTS,
     N_PLANT_PARAMS,
@@ -154,16 +154,19 @@ E_G0 = E_P0 + N_PLANT_PARAMS  # pitch-loop gains
 E_PV0 = E_G0 + N_PITCH_GAINS  # preview horizons, then the observation scales
 
 # --- per-step outputs -----------------------------------------------------------------------
+# what ``info`` holds comes first (INFO_KEYS, in order), so that the single env zips the keys
+# with the whole row, no slice of it; the step's reward and ends follow
 (
-    O_REWARD, O_TERMINATED, O_TRUNCATED, O_REASON, O_COST, O_COST_SLACK, O_COST_HANG, O_COST_FLY,
-    O_COST_UAV, O_R_V, O_R_Z, O_R_E, O_R_DA, O_R_M,
-    # physical quantities and running metrics for ``info``
+    O_COST, O_COST_SLACK, O_COST_HANG, O_COST_FLY, O_COST_UAV, O_R_V, O_R_Z, O_R_E, O_R_DA,
+    O_R_M,
+    # physical quantities and running metrics
     O_T, O_V, O_VBAR, O_EV, O_ZU, O_EZ, O_TENSION, O_IMM, O_ALPHA, O_THETA, O_U1, O_U2,
     O_MEAN_EV, O_MEAN_EZ, O_IMPULSE, O_MIN_T, O_MIN_IMM, O_N_SLACK, O_N_HANG, O_N_FLY, O_N_UAV,
     O_CABLE_FORCE, O_CABLE_STRETCH, O_CABLE_SLACK, O_GUARD, O_N_GUARD,
+    O_REWARD, O_TERMINATED, O_TRUNCATED, O_REASON,
 ) = range(40)
 N_OUT = 40
-#: ``info`` keys of the entries from O_COST on, in order
+#: ``info`` keys of the entries O_COST (0) to N_INFO - 1, in order
 INFO_KEYS = (
     "cost", "cost_slack_cable", "cost_buoy_hanging", "cost_fly_over", "cost_uav_water_contact",
     "reward_velocity", "reward_altitude", "reward_effort", "reward_action_rate", "reward_margin",
@@ -172,6 +175,7 @@ INFO_KEYS = (
     "min_immersion", "n_slack_cable", "n_buoy_hanging", "n_fly_over", "n_uav_water_contact",
     "cable_force", "cable_stretch", "cable_slack", "guard_active", "n_guard_steps",
 )
+N_INFO = len(INFO_KEYS)
 
 REASONS = ("", "slack_cable", "buoy_hanging", "fly_over", "uav_water_contact",
            "numerical_failure")
@@ -227,15 +231,6 @@ def termination_reasons(out: np.ndarray, terminated: np.ndarray) -> np.ndarray:
     for i in np.flatnonzero(terminated):
         reasons[i] = REASONS[int(out[i, O_REASON])]
     return reasons
-
-
-@njit(cache=True, inline="always")
-def _finite(a: np.ndarray) -> bool:
-    # an explicit loop: numba compiles no generator expressions
-    for v in a:  # noqa: SIM110
-        if not math.isfinite(v):
-            return False
-    return True
 
 
 @njit(cache=True, error_model="numpy")
@@ -564,7 +559,7 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.nd
         u2c = _torque_command(row, cfg, g)
         plant_advance(s, p, waves, cur, row[W_CMD], u2c, y, False)
         plant_outputs(s, p, waves, cur, y, False)
-        if not (_finite(s) and _finite(y)):
+        if not (all_finite(s) and all_finite(y)):
             failed = True
             break
         wt, wh, wf, wu, u1_prev, u1_sum = _sample(row, cfg, p, wt, wh, wf, wu, u1_prev,
@@ -633,7 +628,7 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
         for b in range(nb):
             if not active[b]:
                 continue
-            if not (_finite(S[b]) and _finite(Y[b])):
+            if not (all_finite(S[b]) and all_finite(Y[b])):
                 failed[b] = True
                 active[b] = False
                 continue
@@ -776,6 +771,22 @@ def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
         _step_any(ws[lo:hi], cfg, waves[lo:hi], actions[lo:hi], obs[lo:hi], out[lo:hi],
                   mask[lo:hi], work[lo * _WORK_ROWS:hi * _WORK_ROWS], flags[2 * lo:2 * hi])
     return -1, _count_ended(out, mask)
+
+
+@njit(cache=True, error_model="numpy")
+def step_row(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
+             obs: np.ndarray, out: np.ndarray) -> int:
+    """:func:`step_rows` for the single env's one row (every row stepped, the single-state
+    plant step, which one row takes there too): -1, without stepping, if the action is not
+    finite; else 1 if the step ended the episode, 0 if not.
+
+    Three arrays fewer to unbox and an int, not a tuple, to box: at a step of 17 us, 0.49
+    against 0.33 us for an empty call."""
+    for v in actions[0]:
+        if not math.isfinite(v):
+            return -1
+    _step_row(ws[0], cfg, waves[0], actions[0], obs[0], out[0])
+    return int(out[0, O_TERMINATED] > 0.5 or out[0, O_TRUNCATED] > 0.5)
 
 
 def bind(kernel: Any, args: tuple) -> Callable[..., Any]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from array import array
 from importlib.metadata import entry_points
 from typing import Any, ClassVar
 
@@ -10,6 +11,7 @@ import numpy as np
 
 from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import make_config
+from uavbuoy_gym.envs.core import INFO_KEYS, O_REASON, O_REWARD, O_TERMINATED, O_TRUNCATED
 from uavbuoy_gym.envs.model import EnvModel
 from uavbuoy_gym.layout import (
     N_OUTPUTS,
@@ -162,15 +164,14 @@ class UAVBuoyEnv(gym.Env):
         self.action_space = model.action_space
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_dt)}
         self._cfg_vec = model.cfg_vec
-        (self._ws, self._waves, self._obs, self._out, self._act, self._work,
-         self._flags) = model.workspace(1)
+        # the work buffers are the batched step's (core.step_rows); the single env's
+        # core.step_row needs none
+        self._ws, self._waves, self._obs, out, self._act, _, _ = model.workspace(1)
+        # the outputs row lives in an array.array, which the kernel writes through a numpy
+        # view (_bind): iterating it gives the info dict its Python floats without the list
+        # that tolist() makes (0.3 of a 15 us step)
+        self._out_buf = array("d", out.tobytes())
         self._mask = np.ones(1, dtype=np.bool_)
-        # the kernel's arguments in one tuple (the same arrays, so it pickles with them) and
-        # its code bound to their types (core.bind): nine attribute reads and numba's
-        # dispatch were a measurable part of a 17 us step
-        self._step_args = (self._ws, self._cfg_vec, self._waves, self._act, self._obs,
-                           self._out, self._mask, self._work, self._flags)
-        self._bind_kernel()
         self._reference = None
         if self.residual:
             # the reference's state is the env's, as the vector env keeps its envs' states
@@ -180,6 +181,7 @@ class UAVBuoyEnv(gym.Env):
                                        self.observation_index["ref_action_1"])
         self._renderer = None
         self._needs_reset = True
+        self._bind()
 
     def observation_table(self) -> list[tuple[str, str, float, str]]:
         """(name, unit, scale, description) of each observation entry."""
@@ -197,7 +199,7 @@ class UAVBuoyEnv(gym.Env):
         if self._reference is not None:
             self._ref_state[:] = 0.0
             self._update_reference()
-        info = self._info(False, False, self._out[0].tolist())
+        info = self._info(self._out_buf)
         info.update(self.model.episode_info(sc))
         if self.render_mode == "human":
             self.render()
@@ -218,37 +220,52 @@ class UAVBuoyEnv(gym.Env):
             self._act[0] = action
         except (ValueError, TypeError):
             raise ValueError(f"action must be 2 numbers, got {action!r}") from None
-        bad, _ = self._kernel(*self._step_args)
-        if bad >= 0:
+        ended = self._kernel(*self._step_args)
+        if ended < 0:
             raise ValueError(f"action contains NaN or inf: {np.asarray(action).tolist()}")
-        values = self._out[0].tolist()  # Python floats: cheaper to read than array items
-        terminated = values[core.O_TERMINATED] > 0.5
-        truncated = values[core.O_TRUNCATED] > 0.5
-        if values[core.O_REASON] == core.R_NUMERIC:
+        values = self._out_buf  # Python floats when read, cheaper than numpy's items
+        info = _INFO_TEMPLATE.copy()
+        # the row's info block comes first: zip stops at the keys' end
+        info.update(zip(INFO_KEYS, values))  # noqa: B905
+        if ended or not self._plain:
+            return self._step_end(values, info)
+        # the usual step (the episode goes on, no reference policy, no window) in the fewest
+        # operations: every one is a measurable part of the step
+        self._last_obs = obs = self._obs_row.copy()
+        return obs, values[O_REWARD], False, False, info
+
+    def _step_end(self, values: array, info: dict[str, Any]) -> tuple[
+            np.ndarray, float, bool, bool, dict[str, Any]]:
+        # the rest of a step that ends the episode, takes the reference policy's next command
+        # or shows a frame
+        terminated = values[O_TERMINATED] > 0.5
+        truncated = values[O_TRUNCATED] > 0.5
+        if values[O_REASON] == core.R_NUMERIC:
             self._obs[0] = self._last_obs
             self._last_obs = self._last_obs.copy()
         elif self._reference is not None and not (terminated or truncated):
             self._update_reference()
         else:
-            self._last_obs = self._obs[0].copy()
+            self._last_obs = self._obs_row.copy()
         if terminated or truncated:
             self._needs_reset = True
-        info = self._info(terminated, truncated, values)
+            self._episode_end(info, terminated, values)
         if self.render_mode == "human":
             self.render()
-        return self._last_obs, values[core.O_REWARD], terminated, truncated, info
+        return self._last_obs, values[O_REWARD], terminated, truncated, info
 
-    def _info(self, terminated: bool, truncated: bool, values: list[float]) -> dict[str, Any]:
-        # values: the step's outputs row as Python floats
+    def _info(self, values: array) -> dict[str, Any]:
+        # values: the step's outputs row
         info = _INFO_TEMPLATE.copy()
-        # as many keys as outputs from O_COST on (test_step_info_holds_every_output_under_its_key)
-        info.update(zip(core.INFO_KEYS, values[core.O_COST:], strict=False))
-        if terminated:
-            info["termination_reason"] = core.REASONS[int(values[core.O_REASON])]
-        if terminated or truncated:
-            info["is_success"] = bool(core.episode_success(
-                self._out, np.array([terminated]), self.config.success_max_velocity_error)[0])
+        info.update(zip(INFO_KEYS, values))  # noqa: B905
         return info
+
+    def _episode_end(self, info: dict[str, Any], terminated: bool, values: array) -> None:
+        # what a step that ends the episode adds to its info
+        if terminated:
+            info["termination_reason"] = core.REASONS[int(values[O_REASON])]
+        info["is_success"] = bool(core.episode_success(
+            self._out, np.array([terminated]), self.config.success_max_velocity_error)[0])
 
     # --- rendering -----------------------------------------------------------------------
     def render_state(self) -> Any:
@@ -296,12 +313,23 @@ class UAVBuoyEnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None
         state.pop("_window", None)
-        del state["_kernel"]  # compiled code, bound again when unpickled
+        for key in ("_kernel", "_out", "_obs_row", "_step_args"):  # made again: _bind
+            del state[key]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
-        self._bind_kernel()
+        self._bind()
 
-    def _bind_kernel(self) -> None:
-        self._kernel = core.bind(core.step_rows, self._step_args)
+    def _bind(self) -> None:
+        # what is made again when unpickled (pickle copies a view): the outputs' view of
+        # their buffer and the obs row's; the kernel's arguments in one tuple and its code
+        # bound to their types (core.bind): six attribute reads and numba's dispatch were a
+        # measurable part of a 17 us step; and whether a step that does not end the episode
+        # takes the usual path (no reference policy's command to fetch, no window to draw)
+        self._out = np.frombuffer(self._out_buf, dtype=np.float64).reshape(1, core.N_OUT)
+        self._obs_row = self._obs[0]
+        self._step_args = (self._ws, self._cfg_vec, self._waves, self._act, self._obs,
+                           self._out)
+        self._kernel = core.bind(core.step_row, self._step_args)
+        self._plain = self._reference is None and self.render_mode != "human"
