@@ -270,6 +270,35 @@ def test_termination_reasons():
     assert np.all(np.isfinite(obs)) and np.array_equal(obs, obs0)
 
 
+@pytest.mark.parametrize("cable", ["elastic", "rigid"])
+def test_uav_water_contact_ends_the_episode_where_the_uav_meets_the_sea(cable):
+    """With the other constraints not terminating and no thrust, the UAV falls onto the sea.
+    The episode ends as uav_water_contact at the first step whose end finds the UAV's
+    clearance (the observation's) at or below the floor, 0 m: the substeps check the surface
+    under the UAV only once a crest could reach it. Env 0 of the vector env, four rows in a
+    block (the widened step for the elastic cable), ends at the same step, the same way."""
+    kw = {"cable": cable, "termination": {"terminate_on_slack": False,
+                                          "terminate_on_hanging": False,
+                                          "terminate_on_fly_over": False}}
+    env = gym.make(ENV_ID, **kw).unwrapped
+    vec = gym.make_vec(ENV_ID, num_envs=4, threads=False, **kw)
+    env.reset(seed=3)
+    vec.reset(seed=3)
+    i = env.observation_index["uav_clearance"]
+    scale = env.observation_table()[i][2]
+    clearances = []
+    for k in range(400):
+        obs, _, term, trunc, info = env.step(np.array([-1.0, 0.0], dtype=np.float32))
+        v_obs, _, v_term, _, v_info = vec.step(np.tile(np.float32([-1.0, 0.0]), (4, 1)))
+        assert v_term[0] == term and np.array_equal(v_obs[0], obs), k
+        clearances.append(obs[i] * scale)
+        if term or trunc:
+            break
+    assert term and info["termination_reason"] == "uav_water_contact"
+    assert v_info["termination_reason"][0] == "uav_water_contact"
+    assert clearances[-1] <= 0.0 < min(clearances[:-1]) and len(clearances) > 20
+
+
 def test_step_info_holds_every_output_under_its_key():
     """A step's info has one key per kernel output of the info block (the row's first N_INFO
     entries, in INFO_KEYS' order) and termination_reason, each with the value of its column;

@@ -26,8 +26,9 @@ from uavbuoy_gym.layout import (
     S_ZUD,
     Y_THB,
     Y_THW,
+    Y_ZETA_U,
 )
-from uavbuoy_gym.plant import finish_angles, plant_advance, plant_outputs
+from uavbuoy_gym.plant import finish_substeps, plant_advance, plant_outputs
 
 
 def _rows(n: int = 8, **kwargs):
@@ -104,10 +105,10 @@ def test_rows_equal_the_single_state_step_bit_for_bit(cable, substeps, n):
 @pytest.mark.parametrize(("cable", "n"), [("elastic", 8), ("elastic", 1), ("rigid", 8)])
 def test_angles_left_to_the_end_are_the_ones_every_substep_takes(cable, n):
     """Ten physics steps with angles=False (the env's substeps: alpha of the elastic cable,
-    theta_w and theta_b left out) and then finish_angles end with exactly the states and
-    outputs of ten steps that take the angles at every step: widened (8 elastic rows), single
-    state (1 row) and the rigid cable's outputs (whose alpha is a state). In between, only
-    those three entries differ."""
+    theta_w, theta_b and the surface under the UAV left out) and then finish_substeps end
+    with exactly the states and outputs of ten steps that take them at every step: widened
+    (8 elastic rows), single state (1 row) and the rigid cable's outputs (whose alpha is a
+    state). In between, only those four entries differ."""
     ws, waves, p = _rows(n, cable=cable)
     if cable == "elastic":
         _cross_cable(ws, p, 0)
@@ -122,7 +123,8 @@ def test_angles_left_to_the_end_are_the_ones_every_substep_takes(cable, n):
     plant_batch.prepare_seas(waves, p, scratch)
     views = [(w[:, W_S:W_S + N_STATE], w[:, W_Y:W_Y + N_OUTPUTS]) for w in (ws, ref)]
     (S, Y), (S_ref, Y_ref) = views
-    left_out = [W_Y + Y_THW, W_Y + Y_THB] + ([W_S + S_AL] if cable == "elastic" else [])
+    left_out = [W_Y + Y_THW, W_Y + Y_THB, W_Y + Y_ZETA_U] + (
+        [W_S + S_AL] if cable == "elastic" else [])
     kept = np.setdiff1d(np.arange(ws.shape[1]), left_out)
     for _ in range(10):
         plant_batch.advance_rows(S, Y, p, waves, cur, u1c, u2c, active, scratch, False)
@@ -135,7 +137,7 @@ def test_angles_left_to_the_end_are_the_ones_every_substep_takes(cable, n):
         np.testing.assert_allclose(Y[:, Y_THB], np.sin(Y_ref[:, Y_THB]), rtol=1e-14, atol=1e-15)
     assert not np.array_equal(ws, ref)
     for b in range(n):
-        finish_angles(S[b], p, Y[b])
+        finish_substeps(S[b], p, waves[b], Y[b])
     assert np.array_equal(ws, ref)
 
 

@@ -102,7 +102,7 @@ from uavbuoy_gym.sea import sea_point, surface_elevation
 from uavbuoy_gym.wind import wind_speed
 
 __all__ = [
-    "buoy_start", "derivatives", "elastic_derivatives", "fill_initial_state", "finish_angles",
+    "buoy_start", "derivatives", "elastic_derivatives", "fill_initial_state", "finish_substeps",
     "initial_lag_output", "initial_state", "plant_advance", "plant_outputs", "settle_cable",
 ]
 
@@ -158,8 +158,11 @@ def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     """Fill ``y`` (layout ``Y_*``) with the algebraic outputs at the state ``s``.
 
     ``angles=False`` leaves the tangent of the wave slope in ``y[Y_THW]`` and the sine of
-    the buoy pitch in ``y[Y_THB]``, for a loop of substeps that needs the angles only at
-    its end (:func:`finish_angles`): their atan and asin were a few per cent of a step."""
+    the buoy pitch in ``y[Y_THB]``, and the surface elevation under the UAV ``y[Y_ZETA_U]``
+    as it was, for a loop of substeps that needs them only at its end
+    (:func:`finish_substeps`): their atan and asin were a few per cent of a step, the
+    elevation's sine per wave component more (the env's constraint check takes it between,
+    only where a crest could reach the UAV)."""
     if p[P_CABLE_ELASTIC] > 0.5:
         _elastic_outputs(s, p, waves, current, y, angles)
         return
@@ -205,7 +208,8 @@ def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     y[Y_ZUD] = zud
     y[Y_XU] = xu
     y[Y_ZU] = zu
-    y[Y_ZETA_U] = surface_elevation(waves, xu, t, p[P_H])
+    if angles:
+        y[Y_ZETA_U] = surface_elevation(waves, xu, t, p[P_H])
     y[Y_TIME] = t
     ald = s[S_ALD]
     y[Y_XUDD] = xdd - p[P_L] * (sa * add + ca * ald * ald)
@@ -268,7 +272,8 @@ def _elastic_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: f
     y[Y_ZUD] = zu / dt - s[S_M1Z]
     y[Y_XU] = xu
     y[Y_ZU] = zu
-    y[Y_ZETA_U] = surface_elevation(waves, xu, t, p[P_H])
+    if angles:
+        y[Y_ZETA_U] = surface_elevation(waves, xu, t, p[P_H])
     y[Y_TIME] = t
     y[Y_XUDD] = xudd
     y[Y_ZUDD] = zudd
@@ -391,7 +396,7 @@ def refined_substep(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: 
 def store_elastic_state(s: np.ndarray, x: tuple, alpha: bool = True) -> None:
     """Write the elastic RK4 state ``x`` (x_b, z_b, x_u, z_u, their rates, theta_u, omega_u)
     into ``s``, with the elevation alpha and its rate it implies (``alpha=False``: the rate
-    only, alpha left to :func:`finish_angles`)."""
+    only, alpha left to :func:`finish_substeps`)."""
     s[S_XB], s[S_ZB], s[S_XU], s[S_ZU] = x[0], x[1], x[2], x[3]
     s[S_XBD], s[S_ZBD], s[S_XUD], s[S_ZUD] = x[4], x[5], x[6], x[7]
     s[S_TH], s[S_OM] = x[8], x[9]
@@ -402,15 +407,16 @@ def store_elastic_state(s: np.ndarray, x: tuple, alpha: bool = True) -> None:
 
 
 @njit(cache=True, inline="always")
-def finish_angles(s: np.ndarray, p: np.ndarray, y: np.ndarray) -> None:
-    """The angles a loop of substeps left out (``plant_advance(..., angles=False)`` and
-    ``plant_outputs(..., angles=False)``), from what it left in their place: the elastic
-    cable's elevation alpha (rad) from its end points, the wave slope angle and the buoy
-    pitch (rad) from their tangent and sine. The same numbers as the substeps would give."""
+def finish_substeps(s: np.ndarray, p: np.ndarray, waves: np.ndarray, y: np.ndarray) -> None:
+    """What a loop of substeps left out (``plant_advance(..., angles=False)`` and
+    ``plant_outputs(..., angles=False)``): the elastic cable's elevation alpha (rad) from its
+    end points, the wave slope angle and the buoy pitch (rad) from their tangent and sine,
+    the surface elevation under the UAV (m). The same numbers as the substeps would give."""
     if p[P_CABLE_ELASTIC] > 0.5:
         s[S_AL] = elevation_angle(s[S_XU] - s[S_XB], s[S_ZU] - s[S_ZB])
     y[Y_THW] = math.atan(y[Y_THW])
     y[Y_THB] = math.asin(y[Y_THB])
+    y[Y_ZETA_U] = surface_elevation(waves, y[Y_XU], y[Y_TIME], p[P_H])
 
 
 @njit(cache=True, error_model="numpy")
@@ -419,7 +425,7 @@ def plant_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     """Advance ``s`` in place from step k to k+1 under the commands ``u1c`` (N), ``u2c`` (N m).
 
     ``angles=False``: the elastic cable's elevation alpha is not updated (its rate is), for
-    a loop of substeps that reads it only at its end (:func:`finish_angles`).
+    a loop of substeps that reads it only at its end (:func:`finish_substeps`).
 
     ``y`` must hold :func:`plant_outputs` of ``s``: its accelerations are the first stage. The
     rotor lag is solved exactly for a command held over the step,

@@ -23,7 +23,8 @@ The few parts that are not straight-line run per env after the widened loops: a 
 cable crosses r = l is taken again in pieces by the single-state code
 (:func:`uavbuoy_gym.plant.refined_substep`), and the outputs' angles (atan, asin, atan2)
 come from the C library: at every physics step, or with ``angles=False`` (the env's substeps)
-once at the end of its control step (:func:`uavbuoy_gym.plant.finish_angles`). The rigid
+once at the end of its control step (:func:`uavbuoy_gym.plant.finish_substeps`, which also
+takes the surface elevation under the UAV that ``angles=False`` leaves out). The rigid
 cable and forward Euler (the paper's model), and blocks of fewer than :data:`MIN_ROWS` envs,
 take the single-state step env by env.
 
@@ -466,7 +467,7 @@ def _elastic_outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, n_compone
     for b in range(nb):
         w[_WIND + b] = wind_speed(w[_T + b], p)
     _sea_at_buoys(w, _X, h_mean, current, nb, n_components)
-    for n in range(n_components):  # surface_elevation under each UAV
+    for n in range(n_components if angles else 0):  # surface_elevation under each UAV
         a = _wave(n, WAVE_AMPLITUDE)
         om = _wave(n, WAVE_OMEGA)
         k = _wave(n, WAVE_K)
@@ -515,8 +516,11 @@ def _elastic_outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, n_compone
         if not active[b]:
             continue
         y = Y[b]
+        zeta = y[Y_ZETA_U]
         for i in range(N_OUTPUTS):
             y[i] = w[_OUT + i * _W + b]
+        if not angles:
+            y[Y_ZETA_U] = zeta  # left as it was, as plant_outputs leaves it
         if angles:
             y[Y_THW] = math.atan(y[Y_THW])
             y[Y_THB] = math.asin(y[Y_THB])

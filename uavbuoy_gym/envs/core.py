@@ -48,7 +48,7 @@ from uavbuoy_gym.layout import (
     Y_TIME,
     Y_U1,
     Y_VIM,
-    Y_ZETA_U,
+    Y_XU,
     Y_ZU,
 )
 from uavbuoy_gym.measurements import (
@@ -84,7 +84,7 @@ from uavbuoy_gym.measurements import (
 from uavbuoy_gym.plant import (
     buoy_start,
     fill_initial_state,
-    finish_angles,
+    finish_substeps,
     plant_advance,
     plant_outputs,
     settle_cable,
@@ -97,6 +97,7 @@ from uavbuoy_gym.plant_batch import (
     scratch_size,
     widens,
 )
+from uavbuoy_gym.sea import WAVE_COLUMNS, crest_height, surface_elevation
 from uavbuoy_gym.setpoint import setpoint_rate_sum, setpoint_sum, write_jumps
 
 # --- workspace row -----------------------------------------------------------------------
@@ -497,8 +498,8 @@ def _guard(row: np.ndarray, cfg: np.ndarray) -> float:
 
 
 # rows of _step_block's own work arrays ahead of the plant's scratch: current, the two
-# commands and six tracks
-_WORK_ROWS = 9
+# commands and seven tracks
+_WORK_ROWS = 10
 
 
 @njit(cache=True, inline="always")
@@ -512,13 +513,14 @@ def _torque_command(row: np.ndarray, cfg: np.ndarray, g: np.ndarray) -> float:
 
 
 @njit(cache=True, inline="always")
-def _sample(row: np.ndarray, cfg: np.ndarray, p: np.ndarray, worst_taut: float,
-            worst_hang: float, worst_fly: float, worst_uav: float, u1_prev: float,
-            u1_sum: float) -> tuple:
+def _sample(row: np.ndarray, cfg: np.ndarray, p: np.ndarray, waves: np.ndarray, top: float,
+            worst_taut: float, worst_hang: float, worst_fly: float, worst_uav: float,
+            u1_prev: float, u1_sum: float) -> tuple:
     """One physics sample of a row's control step: energy and running metrics, and the
     constraint margins' minima over the step (``p``: the plant's part of ``cfg``, sliced once
-    per step by the caller). Returns the updated ``(worst_taut, worst_hang, worst_fly,
-    worst_uav, u1_prev, u1_sum)``."""
+    per step by the caller; ``top``: :func:`_crest_top` of the row's sea ``waves``). Returns
+    the updated ``(worst_taut, worst_hang, worst_fly, worst_uav, u1_prev, u1_sum)``; of
+    ``worst_uav`` only the sign is the clearance margin's."""
     u1 = row[W_Y + Y_U1]
     row[W_ACC + A_ENERGY] += 0.5 * (u1_prev + u1) * p[P_DT]
     _accumulate(row, cfg, p)
@@ -537,8 +539,23 @@ def _sample(row: np.ndarray, cfg: np.ndarray, p: np.ndarray, worst_taut: float,
     worst_hang = min(worst_hang, hang,
                      imm - cfg[E_HANG_IMM] if cfg[E_HANG_IMM] > 0.0 else np.inf)
     worst_fly = min(worst_fly, fly_over_margin(imm, cfg[E_IMM_FLOOR]))
-    worst_uav = min(worst_uav, row[W_Y + Y_ZU] - row[W_Y + Y_ZETA_U] - cfg[E_CLEAR_FLOOR])
+    # the UAV's clearance from the surface beneath it, which the substeps leave out
+    # (plant_outputs, angles=False): taken only where the highest crest, ``top`` (m), could
+    # reach the UAV, since only its sign counts; above, the margin to the crest stands in
+    zu = row[W_Y + Y_ZU]
+    above = zu - top - cfg[E_CLEAR_FLOOR]
+    if not above > 0.0:
+        above = zu - surface_elevation(waves, row[W_Y + Y_XU], row[W_Y + Y_TIME],
+                                       p[P_H]) - cfg[E_CLEAR_FLOOR]
+    worst_uav = min(worst_uav, above)
     return worst_taut, worst_hang, worst_fly, worst_uav, u1, u1_sum + u1
+
+
+@njit(cache=True, inline="always")
+def _crest_top(waves: np.ndarray, p: np.ndarray) -> float:
+    # the highest the surface can reach, H + sum |A| (m), a nanometre above for rounding:
+    # :func:`_sample`'s bound on the surface under the UAV
+    return p[P_H] + crest_height(waves, 1e-9)
 
 
 @njit(cache=True, error_model="numpy")
@@ -555,6 +572,7 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.nd
     u1_prev = y[Y_U1]
     u1_sum = 0.0
     failed = False
+    top = _crest_top(waves, p)
     for _ in range(int(cfg[E_NSUB])):
         u2c = _torque_command(row, cfg, g)
         plant_advance(s, p, waves, cur, row[W_CMD], u2c, y, False)
@@ -562,9 +580,9 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.nd
         if not (all_finite(s) and all_finite(y)):
             failed = True
             break
-        wt, wh, wf, wu, u1_prev, u1_sum = _sample(row, cfg, p, wt, wh, wf, wu, u1_prev,
-                                                  u1_sum)
-    finish_angles(s, p, y)
+        wt, wh, wf, wu, u1_prev, u1_sum = _sample(row, cfg, p, waves, top, wt, wh, wf, wu,
+                                                  u1_prev, u1_sum)
+    finish_substeps(s, p, waves, y)
     _finish_row(row, cfg, waves, action, obs, out, failed, wt, wh, wf, wu, u1_sum)
 
 
@@ -599,12 +617,13 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
     nsub = int(cfg[E_NSUB])
     # the work arrays, views of the caller's buffers (see work_buffers): currents, commands,
     # per-row tracks (worst taut, hanging, fly-over and UAV-clearance margins, previous
-    # thrust, sum of the thrust samples); the widened plant step's scratch is the block's own
+    # thrust, sum of the thrust samples, the crest top); the widened plant step's scratch is
+    # the block's own
     # (its rows are BLOCK_WIDTH wide whatever the block's size), and the active and failed flags
     cur = work[0:nb]
     u1c = work[nb:2 * nb]
     u2c = work[2 * nb:3 * nb]
-    track = work[3 * nb:_WORK_ROWS * nb].reshape((6, nb))
+    track = work[3 * nb:_WORK_ROWS * nb].reshape((7, nb))
     scratch = np.empty(scratch_size(waves.shape[1]))
     prepare_seas(waves, p, scratch)
     active = flags[0:nb]
@@ -618,6 +637,7 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
             track[0:4, b] = np.inf
             track[4, b] = Y[b, Y_U1]
             track[5, b] = 0.0
+            track[6, b] = _crest_top(waves[b], p)
     for _ in range(nsub):
         for b in range(nb):
             if active[b]:
@@ -633,11 +653,12 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
                 active[b] = False
                 continue
             (track[0, b], track[1, b], track[2, b], track[3, b], track[4, b],
-             track[5, b]) = _sample(ws[b], cfg, p, track[0, b], track[1, b], track[2, b],
-                                    track[3, b], track[4, b], track[5, b])
+             track[5, b]) = _sample(ws[b], cfg, p, waves[b], track[6, b], track[0, b],
+                                    track[1, b], track[2, b], track[3, b], track[4, b],
+                                    track[5, b])
     for b in range(nb):
         if mask[b]:
-            finish_angles(S[b], p, Y[b])
+            finish_substeps(S[b], p, waves[b], Y[b])
             _finish_row(ws[b], cfg, waves[b], actions[b], obs[b], out[b], failed[b],
                         track[0, b], track[1, b], track[2, b], track[3, b], track[5, b])
 
@@ -773,20 +794,53 @@ def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
     return -1, _count_ended(out, mask)
 
 
+@njit(cache=True)
+def packed_offsets(cfg: np.ndarray) -> tuple[int, int, int, int]:
+    """Where the single env's arrays start in its one buffer (:func:`step_packed`): the
+    outputs row (N_OUT) at 0, then the action (2), the observation, the workspace row and
+    the sea (n_components x WAVE_COLUMNS). Returns the offsets of the action, observation,
+    workspace row and sea; the sizes follow from ``cfg`` (its observation scales, its
+    setpoint segments)."""
+    n_obs = cfg.shape[0] - (E_PV0 + int(cfg[E_NPREV]))
+    o_obs = N_OUT + 2
+    o_ws = o_obs + n_obs
+    return N_OUT, o_obs, o_ws, o_ws + W_SP + 2 * int(cfg[E_NSEG])
+
+
 @njit(cache=True, error_model="numpy")
-def step_row(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
-             obs: np.ndarray, out: np.ndarray) -> int:
-    """:func:`step_rows` for the single env's one row (every row stepped, the single-state
-    plant step, which one row takes there too): -1, without stepping, if the action is not
+def step_packed(buf: np.ndarray, cfg: np.ndarray) -> int:
+    """:func:`step_rows` for the single env, whose one row's outputs, action, observation,
+    workspace and sea lie in one buffer (:func:`packed_offsets`), under the single-state
+    plant step (which one row takes there too): -1, without stepping, if the action is not
     finite; else 1 if the step ended the episode, 0 if not.
 
-    Three arrays fewer to unbox and an int, not a tuple, to box: at a step of 17 us, 0.49
-    against 0.33 us for an empty call."""
-    for v in actions[0]:
+    Two arrays to unbox, not nine, and an int to box, not a tuple: an empty call cost 0.49 us
+    with nine, 0.2 with two, at a step of 15 us."""
+    o_act, o_obs, o_ws, o_sea = packed_offsets(cfg)
+    action = buf[o_act:o_obs]
+    for v in action:
         if not math.isfinite(v):
             return -1
-    _step_row(ws[0], cfg, waves[0], actions[0], obs[0], out[0])
-    return int(out[0, O_TERMINATED] > 0.5 or out[0, O_TRUNCATED] > 0.5)
+    waves = buf[o_sea:].reshape(((buf.shape[0] - o_sea) // WAVE_COLUMNS, WAVE_COLUMNS))
+    out = buf[:N_OUT]
+    _step_row(buf[o_ws:o_sea], cfg, waves, action, buf[o_obs:o_ws], out)
+    return int(out[O_TERMINATED] > 0.5 or out[O_TRUNCATED] > 0.5)
+
+
+def packed_views(buf: Any, cfg: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The single env's arrays as views of its buffer ``buf`` (float64, :func:`step_packed`),
+    in the shapes the batched kernels take: outputs (1, N_OUT), actions (1, 2), observations
+    (1, n), workspace (1, width), sea (1, n_components, WAVE_COLUMNS)."""
+    v = np.frombuffer(buf, dtype=np.float64)
+    o_act, o_obs, o_ws, o_sea = packed_offsets(cfg)
+    return (v[:o_act].reshape(1, -1), v[o_act:o_obs].reshape(1, -1),
+            v[o_obs:o_ws].reshape(1, -1), v[o_ws:o_sea].reshape(1, -1),
+            v[o_sea:].reshape(1, -1, WAVE_COLUMNS))
+
+
+def packed_size(cfg: np.ndarray, n_components: int) -> int:
+    """Floats in the single env's buffer for a sea of ``n_components``."""
+    return packed_offsets(cfg)[3] + n_components * WAVE_COLUMNS
 
 
 def bind(kernel: Any, args: tuple) -> Callable[..., Any]:

@@ -36,6 +36,8 @@ REFERENCE_POLICY_GROUP = "uavbuoy_gym.reference_policies"
 _INFO_TEMPLATE = dict.fromkeys((*core.INFO_KEYS, "termination_reason"))
 #: the single env's one row, for the kernels that take a list of rows
 _ROW0 = np.zeros(1, dtype=np.int64)
+#: attributes that UAVBuoyEnv._bind makes again when unpickled
+_VIEWS = ("_buf_view", "_out", "_act", "_obs", "_ws", "_waves", "_obs_row", "_kernel")
 
 
 def load_reference_policy(name: str, env: UAVBuoyEnv) -> Any:
@@ -164,14 +166,14 @@ class UAVBuoyEnv(gym.Env):
         self.action_space = model.action_space
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_dt)}
         self._cfg_vec = model.cfg_vec
-        # the work buffers are the batched step's (core.step_rows); the single env's
-        # core.step_row needs none
-        self._ws, self._waves, self._obs, out, self._act, _, _ = model.workspace(1)
-        # the outputs row lives in an array.array, which the kernel writes through a numpy
-        # view (_bind): iterating it gives the info dict its Python floats without the list
-        # that tolist() makes (0.3 of a 15 us step)
-        self._out_buf = array("d", out.tobytes())
+        # the one row's outputs, action, observation, workspace and sea in one buffer
+        # (core.step_packed), which _bind views as the arrays the batched kernels take; an
+        # array.array, so that iterating it gives the info dict its Python floats without
+        # the list that tolist() makes (0.3 of a 15 us step)
+        self._buf = array("d", bytes(8 * core.packed_size(self._cfg_vec,
+                                                          self.scenario.n_components)))
         self._mask = np.ones(1, dtype=np.bool_)
+        self._bind()
         self._reference = None
         if self.residual:
             # the reference's state is the env's, as the vector env keeps its envs' states
@@ -181,7 +183,9 @@ class UAVBuoyEnv(gym.Env):
                                        self.observation_index["ref_action_1"])
         self._renderer = None
         self._needs_reset = True
-        self._bind()
+        # whether a step that does not end the episode takes the usual path: no reference
+        # policy's command to fetch, no window to draw
+        self._plain = self._reference is None and self.render_mode != "human"
 
     def observation_table(self) -> list[tuple[str, str, float, str]]:
         """(name, unit, scale, description) of each observation entry."""
@@ -199,7 +203,7 @@ class UAVBuoyEnv(gym.Env):
         if self._reference is not None:
             self._ref_state[:] = 0.0
             self._update_reference()
-        info = self._info(self._out_buf)
+        info = self._info(self._buf)
         info.update(self.model.episode_info(sc))
         if self.render_mode == "human":
             self.render()
@@ -220,10 +224,10 @@ class UAVBuoyEnv(gym.Env):
             self._act[0] = action
         except (ValueError, TypeError):
             raise ValueError(f"action must be 2 numbers, got {action!r}") from None
-        ended = self._kernel(*self._step_args)
+        ended = self._kernel(self._buf_view, self._cfg_vec)
         if ended < 0:
             raise ValueError(f"action contains NaN or inf: {np.asarray(action).tolist()}")
-        values = self._out_buf  # Python floats when read, cheaper than numpy's items
+        values = self._buf  # Python floats when read, cheaper than numpy's items
         info = _INFO_TEMPLATE.copy()
         # the row's info block comes first: zip stops at the keys' end
         info.update(zip(INFO_KEYS, values))  # noqa: B905
@@ -313,7 +317,7 @@ class UAVBuoyEnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None
         state.pop("_window", None)
-        for key in ("_kernel", "_out", "_obs_row", "_step_args"):  # made again: _bind
+        for key in _VIEWS:  # made again: _bind
             del state[key]
         return state
 
@@ -322,14 +326,11 @@ class UAVBuoyEnv(gym.Env):
         self._bind()
 
     def _bind(self) -> None:
-        # what is made again when unpickled (pickle copies a view): the outputs' view of
-        # their buffer and the obs row's; the kernel's arguments in one tuple and its code
-        # bound to their types (core.bind): six attribute reads and numba's dispatch were a
-        # measurable part of a 17 us step; and whether a step that does not end the episode
-        # takes the usual path (no reference policy's command to fetch, no window to draw)
-        self._out = np.frombuffer(self._out_buf, dtype=np.float64).reshape(1, core.N_OUT)
+        # what is made again when unpickled (_VIEWS: pickle would copy a view): the arrays
+        # as views of the buffer; the step kernel bound to its arguments' types (core.bind:
+        # numba's dispatch was a measurable part of a 17 us step)
+        self._buf_view = np.frombuffer(self._buf, dtype=np.float64)
+        (self._out, self._act, self._obs, self._ws,
+         self._waves) = core.packed_views(self._buf, self._cfg_vec)
         self._obs_row = self._obs[0]
-        self._step_args = (self._ws, self._cfg_vec, self._waves, self._act, self._obs,
-                           self._out)
-        self._kernel = core.bind(core.step_row, self._step_args)
-        self._plain = self._reference is None and self.render_mode != "human"
+        self._kernel = core.bind(core.step_packed, (self._buf_view, self._cfg_vec))
