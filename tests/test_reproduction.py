@@ -185,7 +185,7 @@ def test_cable_stays_taut(run_case, case, controller):
 DEFAULT_PROFILE = {
     ("default", "C1", "pid"): (19.488165, 19.349832, 61.504462),
     ("default", "C1", "fsvc"): (1.303398, 1.639873, 62.401224),
-    ("default", "C2", "pid"): (40.997198, 42.515490, 61.480020),
+    ("default", "C2", "pid"): (40.772587, 42.267733, 61.516634),
     ("default", "C2", "fsvc"): (2.011765, 5.306327, 62.395405),
     ("default-rigid", "C1", "pid"): (19.489015, 19.350782, 61.504684),
     ("default-rigid", "C1", "fsvc"): (1.303509, 1.636282, 62.401227),
@@ -193,15 +193,18 @@ DEFAULT_PROFILE = {
     ("default-rigid", "C2", "fsvc"): (2.011831, 5.304413, 62.395419),
 }
 #: the PID's C2 run on the elastic cable goes slack and snaps taut again for 7.47 s, which
-#: makes it chaotic: replacing the C library's sin/cos/exp/log10 by the polynomials of
-#: uavbuoy_gym.elementary (a change at the rounding level) moved its mean |e_V| by 0.17 %
-DEFAULT_PROFILE_REL = {("default", "C2", "pid"): 5e-3}
+#: makes it chaotic: changes at the rounding level move it. Replacing the C library's
+#: sin/cos/exp/log10 by the polynomials of uavbuoy_gym.elementary moved its mean |e_V| by
+#: 0.17 %; their Horner steps as fused multiply-adds and the elastic cable's divisions as
+#: multiplications by reciprocals by 0.62 % (41.027 -> 40.773 cm/s, z_u error -0.66 %,
+#: energy +0.07 %). Every other pinned run kept its six digits.
+DEFAULT_PROFILE_REL = {("default", "C2", "pid"): 1e-2}
 
 
 @pytest.mark.parametrize(("profile", "case", "controller"), list(DEFAULT_PROFILE))
 def test_default_profile_table2_regression(run_case, profile, case, controller):
     """Regression pins of Table II under the default profile (rod cable, heave friction, RK4),
-    elastic and rigid cable: V and z_u errors and energy to 1e-3 relative (5e-3 for the chaotic
+    elastic and rigid cable: V and z_u errors and energy to 1e-3 relative (1e-2 for the chaotic
     slack run, DEFAULT_PROFILE_REL). The cable model
     matters only where the cable goes slack: the PID in C2 (slack 7.47 s in all, against
     0.348 s of negative tension on the rigid cable)."""

@@ -61,7 +61,9 @@ def cable_tension(
     velocity ``dvx, dvz`` (m/s). Returns ``(T, r, r')`` in N, m, m/s; T = 0 while r <= l, and
     the damper never pushes (T >= 0)."""
     r = math.sqrt(dx * dx + dz * dz)
-    rd = (dx * dvx + dz * dvz) / r
+    # one division by r (elastic_accelerations' direction shares it once inlined): on the
+    # derivative's critical path a division costs four times a multiplication
+    rd = (dx * dvx + dz * dvz) * (1.0 / r)
     stretch = r - p[P_L]
     tension = select(stretch > 0.0, fmax(p[P_CABLE_K] * stretch + p[P_CABLE_C] * rd, 0.0), 0.0)
     return tension, r, rd
@@ -116,8 +118,9 @@ def elastic_accelerations(
     dx = xu - xb
     dz = zu - zb
     tension, r, rd = cable_tension(dx, dz, xud - xbd, zud - zbd, p)
-    ex = dx / r
-    ez = dz / r
+    inv_r = 1.0 / r
+    ex = dx * inv_r
+    ez = dz * inv_r
     eta_x = xbd - vwx
     eta_z = zbd - vwz
     d11, d22, d12 = damping_earth(sb, cb, eta_x, eta_z, wetted_area, p)
@@ -135,20 +138,22 @@ def elastic_accelerations(
     fux = u1 * st - tension * ex + fdx
     fuz = u1 * ct - tension * ez - p[P_MU] * g - half_cable_weight + fdz
     # buoy block B = M_b + m_c/3 I (M_b includes m_b); UAV block U I; coupling c I
+    # the divisions as multiplications by one reciprocal each (the UAV block's is the
+    # parameters' alone, off the critical path)
     extra = p[P_NODE_B] - p[P_MB]
-    mu = p[P_NODE_U]
+    inv_mu = 1.0 / p[P_NODE_U]
     c = p[P_NODE_C]
-    w = c / mu
+    w = c * inv_mu
     a11 = mb11 + extra - c * w
     a22 = mb22 + extra - c * w
     a12 = mb12
     r1 = fbx - w * fux
     r2 = fbz - w * fuz
-    det = a11 * a22 - a12 * a12
-    xbdd = (a22 * r1 - a12 * r2) / det
-    zbdd = (a11 * r2 - a12 * r1) / det
-    xudd = (fux - c * xbdd) / mu
-    zudd = (fuz - c * zbdd) / mu
+    inv_det = 1.0 / (a11 * a22 - a12 * a12)
+    xbdd = (a22 * r1 - a12 * r2) * inv_det
+    zbdd = (a11 * r2 - a12 * r1) * inv_det
+    xudd = (fux - c * xbdd) * inv_mu
+    zudd = (fuz - c * zbdd) * inv_mu
     # sin(alpha + theta) = e_z cos(theta) + e_x sin(theta)
     tension_uav = (u1 * (ez * ct + ex * st) + (fdx * ex + fdz * ez)
                    - p[P_MU] * (xudd * ex + zudd * ez + g * ez))

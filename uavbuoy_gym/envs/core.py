@@ -794,7 +794,7 @@ def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
     return -1, _count_ended(out, mask)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def packed_offsets(cfg: np.ndarray) -> tuple[int, int, int, int]:
     """Where the single env's arrays start in its one buffer (:func:`step_packed`): the
     outputs row (N_OUT) at 0, then the action (2), the observation, the workspace row and
