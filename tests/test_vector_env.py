@@ -371,7 +371,8 @@ def test_episode_start_is_what_the_scenario_defines(kwargs):
     from uavbuoy_gym.plant import initial_state, settle_cable
 
     model = UAVBuoyVectorEnv(1, threads=False, **kwargs).model
-    ws, waves = model.workspace(1)[:2]
+    buf = np.zeros(core.packed_size(model.cfg_vec, 1, model.scenario.n_components))
+    _, _, _, ws, _, waves = core.packed_views(buf, model.cfg_vec, 1)
     episode = model.episode_scenario(np.random.default_rng(3), {})
     assert (episode is model.scenario) == (kwargs.get("random_phases") is False)
     for sc in (episode, dataclasses.replace(episode, altitude_reference=12.5)):

@@ -615,7 +615,7 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
     S = ws[:, W_S:W_S + N_STATE]
     Y = ws[:, W_Y:W_Y + N_OUTPUTS]
     nsub = int(cfg[E_NSUB])
-    # the work arrays, views of the caller's buffers (see work_buffers): currents, commands,
+    # the work arrays, views of the caller's buffers (packed_offsets): currents, commands,
     # per-row tracks (worst taut, hanging, fly-over and UAV-clearance margins, previous
     # thrust, sum of the thrust samples, the crest top); the widened plant step's scratch is
     # the block's own
@@ -765,18 +765,13 @@ def _count_ended(out: np.ndarray, mask: np.ndarray) -> int:
     return n
 
 
-def work_buffers(n_rows: int) -> tuple[np.ndarray, np.ndarray]:
-    """The float and flag buffers :func:`step_rows` works in, for ``n_rows`` rows: allocated
-    once by the env, not at every step."""
-    return np.zeros(n_rows * _WORK_ROWS), np.zeros(2 * n_rows, dtype=np.bool_)
-
-
 @njit(cache=True, error_model="numpy")
 def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
               obs: np.ndarray, out: np.ndarray, mask: np.ndarray, work: np.ndarray,
               flags: np.ndarray) -> tuple[int, int]:
     """One control step of the rows where ``mask`` is set, under normalised ``actions``
-    (B, 2), clipped in place; ``work, flags`` from :func:`work_buffers`. The rows go in blocks
+    (B, 2), clipped in place; ``work, flags``: B _WORK_ROWS floats and 2 B flags to work in
+    (in the envs' buffers, :func:`packed_offsets`). The rows go in blocks
     of :data:`uavbuoy_gym.plant_batch.BLOCK_WIDTH`, the widest the widened plant step takes.
 
     Returns ``(bad, ended)``: ``bad`` is -1, or, without stepping anything, the first row
@@ -795,52 +790,89 @@ def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
 
 
 @njit(cache=True, error_model="numpy")
-def packed_offsets(cfg: np.ndarray) -> tuple[int, int, int, int]:
-    """Where the single env's arrays start in its one buffer (:func:`step_packed`): the
-    outputs row (N_OUT) at 0, then the action (2), the observation, the workspace row and
-    the sea (n_components x WAVE_COLUMNS). Returns the offsets of the action, observation,
-    workspace row and sea; the sizes follow from ``cfg`` (its observation scales, its
-    setpoint segments)."""
+def packed_offsets(cfg: np.ndarray, n: int) -> tuple[int, int, int, int, int]:
+    """Where the arrays of ``n`` envs start in their one float buffer (:func:`step_packed`,
+    :func:`step_rows_packed`): the outputs (n x N_OUT) at 0, then the actions (n x 2), the
+    observations, the workspace rows, the step's work buffer (:func:`step_rows`) and the
+    seas (n x n_components x WAVE_COLUMNS), row after row. Returns the offsets of the
+    actions, observations, workspace, work buffer and seas; the sizes follow from ``cfg``
+    (its observation scales, its setpoint segments)."""
     n_obs = cfg.shape[0] - (E_PV0 + int(cfg[E_NPREV]))
-    o_obs = N_OUT + 2
-    o_ws = o_obs + n_obs
-    return N_OUT, o_obs, o_ws, o_ws + W_SP + 2 * int(cfg[E_NSEG])
+    o_obs = n * (N_OUT + 2)
+    o_ws = o_obs + n * n_obs
+    o_work = o_ws + n * (W_SP + 2 * int(cfg[E_NSEG]))
+    return n * N_OUT, o_obs, o_ws, o_work, o_work + n * _WORK_ROWS
+
+
+def packed_size(cfg: np.ndarray, n: int, n_components: int) -> int:
+    """Floats in the buffer of ``n`` envs whose seas have ``n_components``."""
+    return packed_offsets(cfg, n)[4] + n * n_components * WAVE_COLUMNS
+
+
+def packed_views(buf: Any, cfg: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
+    """The arrays of ``n`` envs as views of their float64 buffer ``buf``
+    (:func:`packed_offsets`), in the shapes the kernels take: outputs (n, N_OUT), actions
+    (n, 2), observations (n, n_obs), workspace (n, width), work buffer (n _WORK_ROWS,),
+    seas (n, n_components, WAVE_COLUMNS)."""
+    v = np.frombuffer(buf, dtype=np.float64)
+    o_act, o_obs, o_ws, o_work, o_sea = packed_offsets(cfg, n)
+    return (v[:o_act].reshape(n, -1), v[o_act:o_obs].reshape(n, -1),
+            v[o_obs:o_ws].reshape(n, -1), v[o_ws:o_work].reshape(n, -1), v[o_work:o_sea],
+            v[o_sea:].reshape(n, -1, WAVE_COLUMNS))
+
+
+@njit(cache=True, inline="always")
+def _unpack(buf: np.ndarray, cfg: np.ndarray, n: int) -> tuple:
+    # packed_views in compiled code: (out, actions, obs, ws, work, waves)
+    o_act, o_obs, o_ws, o_work, o_sea = packed_offsets(cfg, n)
+    n_comp = (buf.shape[0] - o_sea) // (n * WAVE_COLUMNS)
+    return (buf[:o_act].reshape((n, N_OUT)), buf[o_act:o_obs].reshape((n, 2)),
+            buf[o_obs:o_ws].reshape((n, (o_ws - o_obs) // n)),
+            buf[o_ws:o_work].reshape((n, (o_work - o_ws) // n)), buf[o_work:o_sea],
+            buf[o_sea:].reshape((n, n_comp, WAVE_COLUMNS)))
 
 
 @njit(cache=True, error_model="numpy")
 def step_packed(buf: np.ndarray, cfg: np.ndarray) -> int:
-    """:func:`step_rows` for the single env, whose one row's outputs, action, observation,
-    workspace and sea lie in one buffer (:func:`packed_offsets`), under the single-state
-    plant step (which one row takes there too): -1, without stepping, if the action is not
-    finite; else 1 if the step ended the episode, 0 if not.
+    """One control step of the single env, its arrays packed in one buffer
+    (:func:`packed_offsets`, n = 1), by the single-state plant step (which one row takes in
+    :func:`step_rows` too): -1, without stepping, if the action is not finite; else 1 if
+    the step ended the episode, 0 if not.
 
     Two arrays to unbox, not nine, and an int to box, not a tuple: an empty call cost 0.49 us
     with nine, 0.2 with two, at a step of 15 us."""
-    o_act, o_obs, o_ws, o_sea = packed_offsets(cfg)
-    action = buf[o_act:o_obs]
+    out, actions, obs, ws, _, waves = _unpack(buf, cfg, 1)
+    action = actions[0]
     for v in action:
         if not math.isfinite(v):
             return -1
-    waves = buf[o_sea:].reshape(((buf.shape[0] - o_sea) // WAVE_COLUMNS, WAVE_COLUMNS))
-    out = buf[:N_OUT]
-    _step_row(buf[o_ws:o_sea], cfg, waves, action, buf[o_obs:o_ws], out)
-    return int(out[O_TERMINATED] > 0.5 or out[O_TRUNCATED] > 0.5)
+    _step_row(ws[0], cfg, waves[0], action, obs[0], out[0])
+    return int(out[0, O_TERMINATED] > 0.5 or out[0, O_TRUNCATED] > 0.5)
 
 
-def packed_views(buf: Any, cfg: np.ndarray) -> tuple[np.ndarray, ...]:
-    """The single env's arrays as views of its buffer ``buf`` (float64, :func:`step_packed`),
-    in the shapes the batched kernels take: outputs (1, N_OUT), actions (1, 2), observations
-    (1, n), workspace (1, width), sea (1, n_components, WAVE_COLUMNS)."""
-    v = np.frombuffer(buf, dtype=np.float64)
-    o_act, o_obs, o_ws, o_sea = packed_offsets(cfg)
-    return (v[:o_act].reshape(1, -1), v[o_act:o_obs].reshape(1, -1),
-            v[o_obs:o_ws].reshape(1, -1), v[o_ws:o_sea].reshape(1, -1),
-            v[o_sea:].reshape(1, -1, WAVE_COLUMNS))
+@njit(cache=True, error_model="numpy")
+def step_rows_packed(buf: np.ndarray, bools: np.ndarray, cfg: np.ndarray) -> int:
+    """:func:`step_rows` of n envs whose float arrays are packed in ``buf``
+    (:func:`packed_offsets`) and whose mask and flags are ``bools`` (n then 2 n entries):
+    ``ended``, or ``-1 - bad`` if row ``bad``'s action is not finite (nothing stepped).
+
+    In a training loop the step runs from caches the learner's update has emptied, and there
+    unboxing nine arrays was most of the kernel call's fixed cost."""
+    n = bools.shape[0] // 3
+    out, actions, obs, ws, work, waves = _unpack(buf, cfg, n)
+    bad, ended = step_rows(ws, cfg, waves, actions, obs, out, bools[:n], work, bools[n:])
+    return ended if bad < 0 else -1 - bad
 
 
-def packed_size(cfg: np.ndarray, n_components: int) -> int:
-    """Floats in the single env's buffer for a sea of ``n_components``."""
-    return packed_offsets(cfg)[3] + n_components * WAVE_COLUMNS
+@njit(cache=True, error_model="numpy")
+def step_rows_packed_parallel(buf: np.ndarray, bools: np.ndarray, cfg: np.ndarray,
+                              nblocks: int) -> int:
+    """:func:`step_rows_packed` by :func:`step_rows_parallel`."""
+    n = bools.shape[0] // 3
+    out, actions, obs, ws, work, waves = _unpack(buf, cfg, n)
+    bad, ended = step_rows_parallel(ws, cfg, waves, actions, obs, out, bools[:n], work,
+                                    bools[n:], nblocks)
+    return ended if bad < 0 else -1 - bad
 
 
 def bind(kernel: Any, args: tuple) -> Callable[..., Any]:

@@ -144,18 +144,6 @@ class EnvModel:
         """(name, unit, scale, description) of each observation entry."""
         return [(e.name, e.unit, e.scale, e.description) for e in self.entries]
 
-    def workspace(self, n: int) -> tuple[np.ndarray, ...]:
-        """Arrays for ``n`` envs: workspace, waves, observations, outputs, actions, and the
-        step's work buffers (:func:`uavbuoy_gym.envs.core.work_buffers`)."""
-        return (
-            np.zeros((n, core.workspace_width(self.n_seg))),
-            np.zeros((n, self.scenario.n_components, 6)),
-            np.zeros((n, self.n_obs)),
-            np.zeros((n, core.N_OUT)),
-            np.zeros((n, 2)),
-            *core.work_buffers(n),
-        )
-
     # --- episodes ------------------------------------------------------------------------
     def draw_setpoint(self, rng: np.random.Generator) -> SpeedProfile:
         """A random piecewise-constant profile covering the episode, its speeds drawn from

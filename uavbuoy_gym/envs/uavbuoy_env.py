@@ -170,7 +170,7 @@ class UAVBuoyEnv(gym.Env):
         # (core.step_packed), which _bind views as the arrays the batched kernels take; an
         # array.array, so that iterating it gives the info dict its Python floats without
         # the list that tolist() makes (0.3 of a 15 us step)
-        self._buf = array("d", bytes(8 * core.packed_size(self._cfg_vec,
+        self._buf = array("d", bytes(8 * core.packed_size(self._cfg_vec, 1,
                                                           self.scenario.n_components)))
         self._mask = np.ones(1, dtype=np.bool_)
         self._bind()
@@ -330,7 +330,7 @@ class UAVBuoyEnv(gym.Env):
         # as views of the buffer; the step kernel bound to its arguments' types (core.bind:
         # numba's dispatch was a measurable part of a 17 us step)
         self._buf_view = np.frombuffer(self._buf, dtype=np.float64)
-        (self._out, self._act, self._obs, self._ws,
-         self._waves) = core.packed_views(self._buf, self._cfg_vec)
+        (self._out, self._act, self._obs, self._ws, _,
+         self._waves) = core.packed_views(self._buf, self._cfg_vec, 1)
         self._obs_row = self._obs[0]
         self._kernel = core.bind(core.step_packed, (self._buf_view, self._cfg_vec))

@@ -34,6 +34,8 @@ PARALLEL_THRESHOLD = 2
 
 #: the column of each info key in the kernel's outputs
 _INFO_COLUMN = {key: core.O_COST + i for i, key in enumerate(core.INFO_KEYS)}
+#: attributes that UAVBuoyVectorEnv._bind_kernel makes again when unpickled
+_VIEWS = ("_out", "_act", "_obs", "_ws", "_waves", "_mask", "outputs", "_step_all", "_kernel")
 #: the "_key" entries of the infos (Gymnasium's dict-of-arrays convention)
 _MASK_KEYS = tuple(f"_{key}" for key in core.INFO_KEYS)
 
@@ -71,17 +73,18 @@ class UAVBuoyVectorEnv(VectorEnv):
         self.single_action_space = model.action_space
         self.observation_space = batch_space(model.observation_space, num_envs)
         self.action_space = batch_space(model.action_space, num_envs)
-        (self._ws, self._waves, self._obs, self._out, self._act, self._work,
-         self._flags) = model.workspace(num_envs)
+        # the envs' float arrays in one buffer and their step mask and flags in another
+        # (core.step_rows_packed: two arrays for the kernel to unbox, not nine), which
+        # _bind_kernel views as the arrays the other kernels take
+        self._buf = np.zeros(core.packed_size(model.cfg_vec, num_envs,
+                                              self.scenario.n_components))
+        self._bools = np.zeros(3 * num_envs, dtype=np.bool_)
+        self._bools[:num_envs] = True  # the usual step steps every env
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
         self._autoreset = np.zeros(num_envs, dtype=np.bool_)
         self._n_autoreset = 0  # how many of them are set
         #: how many envs ended an episode (terminated or truncated) in the last step
         self.n_ended = 0
-        #: the last step's outputs, one row per env (read only; the next step overwrites
-        #: them): the info entries, each in its :meth:`output_column`, and the reward
-        #: and end flags
-        self.outputs = self._out
         self._was_reset = False
         self._all = np.ones(num_envs, dtype=np.bool_)
         # the envs that started a new episode in the last step, and what they drew
@@ -91,12 +94,7 @@ class UAVBuoyVectorEnv(VectorEnv):
         # blocks of rows for numba's threads (0: one thread, no parallel region)
         self._blocks = core.parallel_blocks(num_envs, numba.get_num_threads()) \
             if use_threads else 0
-        # the kernel's arguments when every env steps, the usual step: one tuple read in place
-        # of nine attributes (in a training loop each Python operation of the step runs from
-        # cold caches), and the kernel's code bound to their types (core.bind)
-        self._step_all = (self._ws, model.cfg_vec, self._waves, self._act, self._obs, self._out,
-                          self._all, self._work, self._flags, *((self._blocks,) if self._blocks
-                                                               else ()))
+        self._cfg_vec = model.cfg_vec
         self._bind_kernel()
         self._reference = None
         self._ref_state = None
@@ -109,12 +107,28 @@ class UAVBuoyVectorEnv(VectorEnv):
                                        self.observation_index["ref_action_1"])
 
     def _bind_kernel(self) -> None:
-        self._kernel = core.bind(core.step_rows_parallel if self._blocks else core.step_rows,
-                                 self._step_all)
+        # what is made again when unpickled (_VIEWS: pickle would copy a view): the arrays as
+        # views of the buffers; the kernel's arguments for the usual step in one tuple (in a
+        # training loop each Python operation of the step runs from cold caches) and its
+        # code bound to their types (core.bind)
+        n = self.num_envs
+        (self._out, self._act, self._obs, self._ws, _,
+         self._waves) = core.packed_views(self._buf, self._cfg_vec, n)
+        self._mask = self._bools[:n]
+        #: the last step's outputs, one row per env (read only; the next step overwrites
+        #: them): the info entries, each in its :meth:`output_column`, and the reward
+        #: and end flags
+        self.outputs = self._out
+        self._step_all = (self._buf, self._bools, self._cfg_vec,
+                          *((self._blocks,) if self._blocks else ()))
+        self._kernel = core.bind(
+            core.step_rows_packed_parallel if self._blocks else core.step_rows_packed,
+            self._step_all)
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        del state["_kernel"]  # compiled code, bound again when unpickled
+        for key in _VIEWS:  # made again: _bind_kernel
+            del state[key]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -210,10 +224,10 @@ class UAVBuoyVectorEnv(VectorEnv):
             self._act[:] = actions
         except (ValueError, TypeError):
             raise self._shape_error(actions) from None
-        bad, ended = self._kernel(*self._step_all)
+        ended = self._kernel(*self._step_all)
         self.n_ended = ended
-        if bad >= 0 or ended or self._reference is not None:
-            return self._step_outcome(bad, ended, reward_dtype)
+        if ended or self._reference is not None:
+            return self._step_outcome(ended, reward_dtype)
         # the kernel's count spares reading the flags, which costs more than the zeros; the
         # autoreset mask stays all False
         return (self._obs.copy(), self._out[:, core.O_REWARD].astype(reward_dtype),
@@ -232,18 +246,24 @@ class UAVBuoyVectorEnv(VectorEnv):
             self._act[:] = actions
         except (ValueError, TypeError):
             raise self._shape_error(actions) from None
-        bad, ended = self._kernel(*self._step_all[:6], ~resetting, *self._step_all[7:])
-        self.n_ended = ended
-        return self._step_outcome(bad, ended, reward_dtype, resetting)
+        np.logical_not(resetting, out=self._mask)
+        try:
+            ended = self._kernel(*self._step_all)
+        finally:
+            self._mask[:] = True
+        self.n_ended = max(ended, 0)
+        return self._step_outcome(ended, reward_dtype, resetting)
 
-    def _step_outcome(self, bad: int, ended: int, reward_dtype: type,
+    def _step_outcome(self, ended: int, reward_dtype: type,
                       resetting: np.ndarray | None = None
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        # step_arrays' results after the kernel's step: ``bad``, the first env with a NaN or
-        # inf action (-1: none); the envs whose episode ended (``ended`` of them) flagged for
-        # the next step's autoreset; the reference's next commands; ``resetting``, the envs
-        # that did not step but start a new episode
-        if bad >= 0:
+        # step_arrays' results after the kernel's step: ``ended``, the envs whose episode
+        # ended (flagged for the next step's autoreset), or -1 - the first env with a NaN or
+        # inf action; the reference's next commands; ``resetting``, the envs that did not
+        # step but start a new episode
+        if ended < 0:
+            bad = -1 - ended
+            self.n_ended = 0
             raise ValueError(f"actions[{bad}] contains NaN or inf: {self._act[bad].tolist()}")
         rewards = self._out[:, core.O_REWARD].astype(reward_dtype)
         terminated = self._out[:, core.O_TERMINATED] > 0.5
