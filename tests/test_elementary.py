@@ -132,6 +132,9 @@ def test_fma_rounds_once():
     for a, b, c in rng.normal(size=(200, 3)) * 10.0 ** rng.integers(-8, 8, (200, 3)):
         assert _fma(a, b, c) == fma(a, b, c)
     assert math.isnan(_fma(np.nan, 1.0, 1.0)) and math.isnan(fma(np.inf, 0.0, 1.0))
+    # past the largest float the single rounding gives infinity, with the exact sum's sign
+    assert _fma(1e308, 10.0, -1e300) == fma(1e308, 10.0, -1e300) == math.inf
+    assert _fma(-1e308, 10.0, 1e300) == fma(-1e308, 10.0, 1e300) == -math.inf
 
 
 _RUN = textwrap.dedent("""

@@ -303,10 +303,9 @@ def test_step_info_holds_every_output_under_its_key():
     """A step's info has one key per kernel output of the info block (the row's first N_INFO
     entries, in INFO_KEYS' order) and termination_reason, each with the value of its column;
     the end of an episode adds is_success. Reward, ends and reason follow the block."""
-    n_info = len(core.INFO_KEYS)
-    assert core.O_COST == 0 and n_info == core.N_INFO
+    assert core.O_COST == 0
     assert sorted((core.O_REWARD, core.O_TERMINATED, core.O_TRUNCATED, core.O_REASON)) == list(
-        range(n_info, core.N_OUT))
+        range(len(core.INFO_KEYS), core.N_OUT))
     u = gym.make(ENV_ID).unwrapped
     u.reset(seed=0)
     _, _, term, trunc, info = u.step(np.array([-0.45, 0.0]))

@@ -104,7 +104,11 @@ def fma(a: float, b: float, c: float) -> float:
     halves the latency of each term. As Python (``py_func``, tests), exact rational
     arithmetic, whose rounding to float is the same single rounding."""
     if math.isfinite(a) and math.isfinite(b) and math.isfinite(c):
-        return float(Fraction(a) * Fraction(b) + Fraction(c))
+        exact = Fraction(a) * Fraction(b) + Fraction(c)
+        try:
+            return float(exact)
+        except OverflowError:  # beyond the largest float: IEEE rounds it to infinity
+            return math.inf if exact > 0 else -math.inf
     return a * b + c
 
 

@@ -519,8 +519,8 @@ def _elastic_outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, n_compone
         zeta = y[Y_ZETA_U]
         for i in range(N_OUTPUTS):
             y[i] = w[_OUT + i * _W + b]
-        if not angles:
-            y[Y_ZETA_U] = zeta  # left as it was, as plant_outputs leaves it
         if angles:
             y[Y_THW] = math.atan(y[Y_THW])
             y[Y_THB] = math.asin(y[Y_THB])
+        else:
+            y[Y_ZETA_U] = zeta  # left as it was, as plant_outputs leaves it

@@ -814,16 +814,13 @@ def packed_views(buf: Any, cfg: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
     (:func:`packed_offsets`), in the shapes the kernels take: outputs (n, N_OUT), actions
     (n, 2), observations (n, n_obs), workspace (n, width), work buffer (n _WORK_ROWS,),
     seas (n, n_components, WAVE_COLUMNS)."""
-    v = np.frombuffer(buf, dtype=np.float64)
-    o_act, o_obs, o_ws, o_work, o_sea = packed_offsets(cfg, n)
-    return (v[:o_act].reshape(n, -1), v[o_act:o_obs].reshape(n, -1),
-            v[o_obs:o_ws].reshape(n, -1), v[o_ws:o_work].reshape(n, -1), v[o_work:o_sea],
-            v[o_sea:].reshape(n, -1, WAVE_COLUMNS))
+    return _unpack(np.frombuffer(buf, dtype=np.float64), cfg, n)
 
 
 @njit(cache=True, inline="always")
 def _unpack(buf: np.ndarray, cfg: np.ndarray, n: int) -> tuple:
-    # packed_views in compiled code: (out, actions, obs, ws, work, waves)
+    # packed_views of a float64 buffer, for the kernels and (called from Python) the envs:
+    # (out, actions, obs, ws, work, waves), views sharing the buffer's memory
     o_act, o_obs, o_ws, o_work, o_sea = packed_offsets(cfg, n)
     n_comp = (buf.shape[0] - o_sea) // (n * WAVE_COLUMNS)
     return (buf[:o_act].reshape((n, N_OUT)), buf[o_act:o_obs].reshape((n, 2)),
@@ -843,9 +840,8 @@ def step_packed(buf: np.ndarray, cfg: np.ndarray) -> int:
     with nine, 0.2 with two, at a step of 15 us."""
     out, actions, obs, ws, _, waves = _unpack(buf, cfg, 1)
     action = actions[0]
-    for v in action:
-        if not math.isfinite(v):
-            return -1
+    if not all_finite(action):
+        return -1
     _step_row(ws[0], cfg, waves[0], action, obs[0], out[0])
     return int(out[0, O_TERMINATED] > 0.5 or out[0, O_TRUNCATED] > 0.5)
 
@@ -891,6 +887,28 @@ def bind(kernel: Any, args: tuple) -> Callable[..., Any]:
     if not hasattr(kernel, "compile"):  # NUMBA_DISABLE_JIT: the Python function
         return kernel
     return kernel.compile(tuple(numba.typeof(a) for a in args))
+
+
+class BoundKernel:
+    """Pickling for an env whose step kernel is bound to its buffers (:func:`bind`) and whose
+    arrays are views of them (:func:`packed_views`): what ``_bind`` makes is left out of the
+    pickle (pickle would copy a view, and compiled code does not pickle) and made again
+    from the buffers when unpickled. A subclass names those attributes in ``_BOUND``."""
+
+    _BOUND: tuple[str, ...] = ()
+
+    def _bind(self) -> None:
+        raise NotImplementedError
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        for key in self._BOUND:
+            del state[key]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._bind()
 
 
 def parallel_blocks(n_rows: int, n_threads: int) -> int:

@@ -36,8 +36,6 @@ REFERENCE_POLICY_GROUP = "uavbuoy_gym.reference_policies"
 _INFO_TEMPLATE = dict.fromkeys((*core.INFO_KEYS, "termination_reason"))
 #: the single env's one row, for the kernels that take a list of rows
 _ROW0 = np.zeros(1, dtype=np.int64)
-#: attributes that UAVBuoyEnv._bind makes again when unpickled
-_VIEWS = ("_buf_view", "_out", "_act", "_obs", "_ws", "_waves", "_obs_row", "_kernel")
 
 
 def load_reference_policy(name: str, env: UAVBuoyEnv) -> Any:
@@ -52,7 +50,7 @@ def load_reference_policy(name: str, env: UAVBuoyEnv) -> Any:
     return found[name].load().for_env(env)
 
 
-class UAVBuoyEnv(gym.Env):
+class UAVBuoyEnv(core.BoundKernel, gym.Env):
     """
     ## Description
 
@@ -155,6 +153,7 @@ class UAVBuoyEnv(gym.Env):
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+    _BOUND = ("_buf_view", "_out", "_act", "_obs", "_ws", "_waves", "_obs_row", "_kernel")
 
     def __init__(self, config: str | None = None, render_mode: str | None = None,
                  **kwargs: Any) -> None:
@@ -314,19 +313,13 @@ class UAVBuoyEnv(gym.Env):
             self._renderer = None
 
     def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
+        state = super().__getstate__()
         state["_renderer"] = None
         state.pop("_window", None)
-        for key in _VIEWS:  # made again: _bind
-            del state[key]
         return state
 
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
-        self._bind()
-
     def _bind(self) -> None:
-        # what is made again when unpickled (_VIEWS: pickle would copy a view): the arrays
+        # what is made again when unpickled (_BOUND: pickle would copy a view): the arrays
         # as views of the buffer; the step kernel bound to its arguments' types (core.bind:
         # numba's dispatch was a measurable part of a 17 us step)
         self._buf_view = np.frombuffer(self._buf, dtype=np.float64)

@@ -34,13 +34,11 @@ PARALLEL_THRESHOLD = 2
 
 #: the column of each info key in the kernel's outputs
 _INFO_COLUMN = {key: core.O_COST + i for i, key in enumerate(core.INFO_KEYS)}
-#: attributes that UAVBuoyVectorEnv._bind_kernel makes again when unpickled
-_VIEWS = ("_out", "_act", "_obs", "_ws", "_waves", "_mask", "outputs", "_step_all", "_kernel")
 #: the "_key" entries of the infos (Gymnasium's dict-of-arrays convention)
 _MASK_KEYS = tuple(f"_{key}" for key in core.INFO_KEYS)
 
 
-class UAVBuoyVectorEnv(VectorEnv):
+class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
     """``num_envs`` UAV-buoy envs in one batched kernel (see the module docstring).
 
     Takes the options of ``UAVBuoy-v0`` (keywords or ``config=`` file); ``threads=None``
@@ -50,6 +48,8 @@ class UAVBuoyVectorEnv(VectorEnv):
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012
+    _BOUND = ("_out", "_act", "_obs", "_ws", "_waves", "_mask", "outputs", "_step_all",
+              "_kernel")
 
     def __init__(self, num_envs: int, config: str | None = None, render_mode: str | None = None,
                  threads: bool | None = None, max_episode_steps: int | None = None,
@@ -75,7 +75,7 @@ class UAVBuoyVectorEnv(VectorEnv):
         self.action_space = batch_space(model.action_space, num_envs)
         # the envs' float arrays in one buffer and their step mask and flags in another
         # (core.step_rows_packed: two arrays for the kernel to unbox, not nine), which
-        # _bind_kernel views as the arrays the other kernels take
+        # _bind views as the arrays the other kernels take
         self._buf = np.zeros(core.packed_size(model.cfg_vec, num_envs,
                                               self.scenario.n_components))
         self._bools = np.zeros(3 * num_envs, dtype=np.bool_)
@@ -95,7 +95,7 @@ class UAVBuoyVectorEnv(VectorEnv):
         self._blocks = core.parallel_blocks(num_envs, numba.get_num_threads()) \
             if use_threads else 0
         self._cfg_vec = model.cfg_vec
-        self._bind_kernel()
+        self._bind()
         self._reference = None
         self._ref_state = None
         if model.residual:
@@ -106,8 +106,8 @@ class UAVBuoyVectorEnv(VectorEnv):
             self._reference_entries = (self.observation_index["ref_action_0"],
                                        self.observation_index["ref_action_1"])
 
-    def _bind_kernel(self) -> None:
-        # what is made again when unpickled (_VIEWS: pickle would copy a view): the arrays as
+    def _bind(self) -> None:
+        # what is made again when unpickled (_BOUND: pickle would copy a view): the arrays as
         # views of the buffers; the kernel's arguments for the usual step in one tuple (in a
         # training loop each Python operation of the step runs from cold caches) and its
         # code bound to their types (core.bind)
@@ -124,16 +124,6 @@ class UAVBuoyVectorEnv(VectorEnv):
         self._kernel = core.bind(
             core.step_rows_packed_parallel if self._blocks else core.step_rows_packed,
             self._step_all)
-
-    def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        for key in _VIEWS:  # made again: _bind_kernel
-            del state[key]
-        return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
-        self._bind_kernel()
 
     @property
     def unwrapped(self) -> UAVBuoyVectorEnv:
@@ -251,7 +241,7 @@ class UAVBuoyVectorEnv(VectorEnv):
             ended = self._kernel(*self._step_all)
         finally:
             self._mask[:] = True
-        self.n_ended = max(ended, 0)
+        self.n_ended = ended
         return self._step_outcome(ended, reward_dtype, resetting)
 
     def _step_outcome(self, ended: int, reward_dtype: type,
