@@ -16,6 +16,7 @@ Two counts:
   counts. A loop body is counted once (for the sea loop, once instead of once per component),
   so it is a cross-check of the compiled code, not a replacement.
 
+A fused multiply-add (``elementary.fma``, ``llvm.fma``) counts 2, as the peak counts it.
 Transcendentals are weighted by a stated cost in FLOP-equivalents, roughly the arithmetic of a
 libm implementation (range reduction and a minimax polynomial): ``WEIGHTS`` below. ``sqrt`` and
 the divisions count 1 each (one instruction, though a slow one).
@@ -26,7 +27,8 @@ assumption (2 on Intel server cores with AVX-512), printed with the result. The 
 step ("compiled step alone") is scalar code, so the scalar peak (SIMD width 1) is printed too;
 the vector env steps blocks of envs through uavbuoy_gym.plant_batch, whose stage loops LLVM
 widens to four envs (AVX2). The dynamic count evaluates sin/cos/exp/log10 as the polynomials of
-uavbuoy_gym.elementary, so they appear as basic operations.
+uavbuoy_gym.elementary, so they appear as basic operations and fused multiply-adds (their
+tables' entries count as they are used).
 
     python benchmarks/bench_flops.py [--seconds 2] [--envs 1024] [--threads N]
 """
@@ -50,7 +52,7 @@ from bench_vector_env import env_steps_per_s
 from numba import njit
 
 import uavbuoy_gym
-from uavbuoy_gym import plant
+from uavbuoy_gym import elementary, plant
 from uavbuoy_gym.envs import core
 from uavbuoy_gym.layout import N_OUTPUTS, N_PLANT_PARAMS, N_STATE
 
@@ -58,6 +60,8 @@ from uavbuoy_gym.layout import N_OUTPUTS, N_PLANT_PARAMS, N_STATE
 WEIGHTS = {"sin": 20, "cos": 20, "exp": 15, "log": 20, "log10": 20, "atan": 25, "asin": 25,
            "sqrt": 1, "copysign": 0, "pow": 40}
 BASIC = ("add", "sub", "mul", "div", "neg")
+#: FLOPs of one fused multiply-add, as the peak counts it
+FMA_FLOPS = 2
 COUNTS: collections.Counter[str] = collections.Counter()
 
 
@@ -98,6 +102,14 @@ def _counting_math() -> SimpleNamespace:
     return ns
 
 
+def _counting_fma(a: float, b: float, c: float) -> CountingFloat:
+    COUNTS["fma"] += 1
+    return CountingFloat(_FMA(float(a), float(b), float(c)))
+
+
+_FMA = elementary.fma
+
+
 def _objects(a: np.ndarray) -> np.ndarray:
     out = np.empty(a.shape, dtype=object)
     for idx, v in np.ndenumerate(a):
@@ -125,9 +137,16 @@ def dynamic_count() -> tuple[collections.Counter[str], int]:
     cmath = _counting_math()
     modules = [m for name, m in sys.modules.items()
                if name.startswith("uavbuoy_gym") and getattr(m, "math", None) is math]
+    # the polynomials' fused multiply-adds and the float tables they read (as numpy floats,
+    # the table entries would take the counting out of the sums they enter)
+    patched = {"fma": _counting_fma, "_EXP_TAIL": _objects(elementary._EXP_TAIL),
+               "_LOG_TABLE": _objects(elementary._LOG_TABLE)}
+    saved = {k: getattr(elementary, k) for k in patched}
     with pure_python():
         for m in modules:
             m.math = cmath
+        for k, v in patched.items():
+            setattr(elementary, k, v)
         try:
             COUNTS.clear()
             plant.plant_advance(so, po, wo, CountingFloat(cur), CountingFloat(30.0),
@@ -136,6 +155,8 @@ def dynamic_count() -> tuple[collections.Counter[str], int]:
         finally:
             for m in modules:
                 m.math = math
+            for k, v in saved.items():
+                setattr(elementary, k, v)
     return collections.Counter(COUNTS), waves.shape[0]
 
 
@@ -164,7 +185,8 @@ def static_count() -> dict[str, float]:
             own[op] = len(re.findall(rf"= {op} ", body))
         calls = collections.Counter()
         for callee in _IR_CALL.findall(body):
-            intr = re.match(r"llvm\.(sin|cos|exp|log10|log|sqrt|atan|asin|pow)\.f64$", callee)
+            intr = re.match(r"llvm\.(sin|cos|exp|log10|log|sqrt|atan|asin|pow|fma)\.f64$",
+                            callee)
             if intr:
                 own[intr.group(1)] += 1
             elif callee in ("atan", "asin", "sin", "cos", "exp", "log10", "log"):
@@ -193,7 +215,8 @@ def static_count() -> dict[str, float]:
 
 def flops(counts: dict[str, float]) -> tuple[float, float]:
     """(basic FLOPs, FLOP-equivalents with the transcendental weights)."""
-    basic = sum(counts.get(k, 0) for k in BASIC) + sum(counts.get(k, 0) for k in _IR_OPS)
+    basic = (sum(counts.get(k, 0) for k in BASIC) + sum(counts.get(k, 0) for k in _IR_OPS)
+             + FMA_FLOPS * counts.get("fma", 0))
     weighted = basic + sum(WEIGHTS[k] * counts.get(k, 0) for k in WEIGHTS)
     return basic, weighted
 

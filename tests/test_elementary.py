@@ -161,7 +161,7 @@ def test_ten_seconds_of_the_env_stay_within_1e_7_of_the_c_library(tmp_path):
     zero correction) for 10 s: every state entry of the compiled run, which evaluates
     sin/cos/exp/log10 by the polynomials, within 1e-7 of an interpreted run
     (NUMBA_DISABLE_JIT=1), which evaluates them by the C library. Measured: 1.8e-9, in the
-    backward-difference memories (u / T, about 1e4 m/s); positions within 2.2e-13 m."""
+    backward-difference memories (u / T, about 1e4 m/s); positions within 2.9e-13 m."""
     script = tmp_path / "run.py"
     script.write_text(_RUN)
     env = dict(os.environ, NUMBA_DISABLE_JIT="1", PYTHONPATH=str(ROOT))

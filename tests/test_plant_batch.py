@@ -155,10 +155,13 @@ def test_prepare_seas_refuses_a_block_it_cannot_hold():
 def test_stage_loops_compile_to_packed_arithmetic():
     """The RK4 stage's loop (two call sites of _rates) and the outputs' loop compile to packed
     vector arithmetic: the square roots of cable_tension and buoy_pitch_sincos become vsqrtpd
-    (x86 with AVX2). Every other test passes whether LLVM widens these loops or not, and the
-    vector env runs at half the speed when it does not: with 2-D views of the scratch array
-    (run-time strides) and signed run-time offsets, it left them scalar (no vsqrtpd at all).
-    Compiles both functions afresh, as the cache keeps no assembly: about 20 s."""
+    (x86 with AVX2), two per site, and one more per site in the skin friction's speed loop
+    before each (buoy_pitch_sincos). Every other test passes whether LLVM widens these loops
+    or not, and the vector env runs at half the speed when it does not: with 2-D views of the
+    scratch array (run-time strides) and signed run-time offsets, it left them scalar (no
+    vsqrtpd at all); with log10's table lookups inside the rate loop, it left that loop scalar
+    (2 and 1 vsqrtpd, those of the speed loops). Compiles both functions afresh, as the cache
+    keeps no assembly: about 20 s."""
     from llvmlite import binding
     from numba import njit, typeof
 
@@ -174,9 +177,9 @@ def test_stage_loops_compile_to_packed_arithmetic():
     flags = np.ones(8, dtype=np.bool_)
     scratch = np.empty(plant_batch.scratch_size(waves.shape[1]))
     cases = [
-        (plant_batch._elastic_rows, (S, Y, p, waves, cur, cur, cur, flags, scratch, False), 4),
+        (plant_batch._elastic_rows, (S, Y, p, waves, cur, cur, cur, flags, scratch, False), 6),
         (plant_batch._elastic_outputs_rows,
-         (S, Y, p, waves.shape[1], cur, flags, scratch, False), 2),
+         (S, Y, p, waves.shape[1], cur, flags, scratch, False), 3),
     ]
     for kernel, args, sites in cases:
         fresh = njit(error_model="numpy")(kernel.py_func)

@@ -185,7 +185,7 @@ def test_cable_stays_taut(run_case, case, controller):
 DEFAULT_PROFILE = {
     ("default", "C1", "pid"): (19.488165, 19.349832, 61.504462),
     ("default", "C1", "fsvc"): (1.303398, 1.639873, 62.401224),
-    ("default", "C2", "pid"): (40.772587, 42.267733, 61.516634),
+    ("default", "C2", "pid"): (41.164865, 42.692876, 61.453368),
     ("default", "C2", "fsvc"): (2.011765, 5.306327, 62.395405),
     ("default-rigid", "C1", "pid"): (19.489015, 19.350782, 61.504684),
     ("default-rigid", "C1", "fsvc"): (1.303509, 1.636282, 62.401227),
@@ -197,14 +197,16 @@ DEFAULT_PROFILE = {
 #: sin/cos/exp/log10 by the polynomials of uavbuoy_gym.elementary moved its mean |e_V| by
 #: 0.17 %; their Horner steps as fused multiply-adds and the elastic cable's divisions as
 #: multiplications by reciprocals by 0.62 % (41.027 -> 40.773 cm/s, z_u error -0.66 %,
-#: energy +0.07 %). Every other pinned run kept its six digits.
-DEFAULT_PROFILE_REL = {("default", "C2", "pid"): 1e-2}
+#: energy +0.07 %); exp and log10 from tables and the polynomials in Estrin's scheme by
+#: 0.96 % (-> 41.165 cm/s, z_u error +1.01 %, energy -0.10 %). Every other pinned run kept
+#: its six digits each time. Its spread at the rounding level is thus about +-1 %.
+DEFAULT_PROFILE_REL = {("default", "C2", "pid"): 2e-2}
 
 
 @pytest.mark.parametrize(("profile", "case", "controller"), list(DEFAULT_PROFILE))
 def test_default_profile_table2_regression(run_case, profile, case, controller):
     """Regression pins of Table II under the default profile (rod cable, heave friction, RK4),
-    elastic and rigid cable: V and z_u errors and energy to 1e-3 relative (1e-2 for the chaotic
+    elastic and rigid cable: V and z_u errors and energy to 1e-3 relative (2e-2 for the chaotic
     slack run, DEFAULT_PROFILE_REL). The cable model
     matters only where the cable goes slack: the PID in C2 (slack 7.47 s in all, against
     0.348 s of negative tension on the rigid cable)."""

@@ -30,7 +30,12 @@ import numpy as np
 from numba import njit
 
 from uavbuoy_gym.elementary import fmax, select, sincos
-from uavbuoy_gym.hydro import added_mass_earth, damping_earth
+from uavbuoy_gym.hydro import (
+    added_mass_earth,
+    damping_with_friction,
+    friction_coefficients,
+    friction_speeds,
+)
 from uavbuoy_gym.layout import (
     P_AERO_KX,
     P_AERO_KZ,
@@ -49,8 +54,8 @@ from uavbuoy_gym.layout import (
     P_WIND_ON,
 )
 
-__all__ = ["cable_tension", "elastic_accelerations", "elevation_acceleration",
-           "elevation_angle", "elevation_rate"]
+__all__ = ["cable_tension", "elastic_accelerations", "elastic_accelerations_with_friction",
+           "elevation_acceleration", "elevation_angle", "elevation_rate"]
 
 
 @njit(cache=True, inline="always")
@@ -113,6 +118,26 @@ def elastic_accelerations(
     -T e_r, the weight of the UAV and half the cable, and drag with a wind. The 4x4 mass matrix
     [[M_b + m_c/3 I, m_c/6 I], [m_c/6 I, (m_u + m_c/3) I]] is solved by eliminating the UAV.
     """
+    eta_x = xbd - vwx
+    eta_z = zbd - vwz
+    speed_x, speed_z = friction_speeds(sb, cb, eta_x, eta_z, p)
+    cs_x, cs_z = friction_coefficients(speed_x, speed_z, p)
+    return elastic_accelerations_with_friction(
+        xb, zb, xu, zu, xbd, zbd, xud, zud, theta_u, u1, u2, sb, cb, v_im, wetted_area, vwx,
+        vwz, cs_x, cs_z, p, wind_x)
+
+
+@njit(cache=True, inline="always")
+def elastic_accelerations_with_friction(
+    xb: float, zb: float, xu: float, zu: float,
+    xbd: float, zbd: float, xud: float, zud: float,
+    theta_u: float, u1: float, u2: float,
+    sb: float, cb: float, v_im: float, wetted_area: float, vwx: float, vwz: float,
+    cs_x: float, cs_z: float, p: np.ndarray, wind_x: float = 0.0,
+) -> tuple[float, float, float, float, float, float, float, float, float]:
+    """:func:`elastic_accelerations` with the buoy's skin-friction coefficients ``cs_x, cs_z``
+    given (-, :func:`uavbuoy_gym.hydro.friction_coefficients`): the batched step takes them in
+    a loop of their own."""
     g = p[P_G]
     half_cable_weight = 0.5 * p[P_MC] * g
     dx = xu - xb
@@ -123,7 +148,7 @@ def elastic_accelerations(
     ez = dz * inv_r
     eta_x = xbd - vwx
     eta_z = zbd - vwz
-    d11, d22, d12 = damping_earth(sb, cb, eta_x, eta_z, wetted_area, p)
+    d11, d22, d12 = damping_with_friction(sb, cb, eta_x, eta_z, wetted_area, cs_x, cs_z, p)
     mb11, mb22, mb12 = added_mass_earth(sb, cb, p)
     st, ct = sincos(theta_u)
     fbx = tension * ex - (d11 * eta_x + d12 * eta_z)

@@ -104,6 +104,40 @@ def added_mass_earth(s: float, c: float, p: np.ndarray) -> tuple[float, float, f
 
 
 @njit(cache=True, inline="always")
+def friction_speeds(s: float, c: float, eta_x: float, eta_z: float,
+                    p: np.ndarray) -> tuple[float, float]:
+    """The speeds whose Reynolds numbers the skin friction of :func:`damping_earth` takes along
+    the buoy's two axes (m/s): the buoy-frame components of the water-relative velocity
+    ``eta_x, eta_z``, or with the model's rotation (``P_FRAME_AUTHORS``, spec 11.9) its
+    earth-frame ones. ``s, c``: sine and cosine of the buoy pitch."""
+    authors = p[P_FRAME_AUTHORS] > 0.5
+    nu_x, nu_z = _buoy_frame(s, c, eta_x, eta_z, authors)
+    # the model takes Re from earth-frame components
+    return select(authors, eta_x, nu_x), select(authors, eta_z, nu_z)
+
+
+@njit(cache=True, inline="always")
+def _buoy_frame(s: float, c: float, eta_x: float, eta_z: float,
+                authors: bool) -> tuple[float, float]:
+    # R^T eta, or with the model's rotation R eta (spec 11.9)
+    return (select(authors, c * eta_x + s * eta_z, c * eta_x - s * eta_z),
+            select(authors, -s * eta_x + c * eta_z, s * eta_x + c * eta_z))
+
+
+@njit(cache=True, inline="always")
+def friction_coefficients(speed_x: float, speed_z: float, p: np.ndarray) -> tuple[float, float]:
+    """Skin-friction coefficients C_S along the buoy's axes at the :func:`friction_speeds`
+    (-): the ITTC-57 line, or the constants C_S1, C_S2 (spec 11.11).
+
+    The batched step (:mod:`uavbuoy_gym.plant_batch`) takes these in a loop of their own:
+    log10's table lookups would make its widened rate loop look dearer to LLVM than the
+    scalar one."""
+    ittc = p[P_ITTC] > 0.5
+    return (select(ittc, skin_friction_coefficient(speed_x, p), p[P_CS1]),
+            select(ittc, skin_friction_coefficient(speed_z, p), p[P_CS2]))
+
+
+@njit(cache=True, inline="always")
 def damping_earth(
     s: float, c: float, eta_x: float, eta_z: float, wetted_area: float, p: np.ndarray
 ) -> tuple[float, float, float]:
@@ -114,17 +148,20 @@ def damping_earth(
     Returns ``(D_11, D_22, D_12)`` (N s/m). The switches in ``p`` select the model's
     rotation, friction line and heave selector (spec 2.6, 11.9, 11.11).
     """
+    speed_x, speed_z = friction_speeds(s, c, eta_x, eta_z, p)
+    cs_x, cs_z = friction_coefficients(speed_x, speed_z, p)
+    return damping_with_friction(s, c, eta_x, eta_z, wetted_area, cs_x, cs_z, p)
+
+
+@njit(cache=True, inline="always")
+def damping_with_friction(
+    s: float, c: float, eta_x: float, eta_z: float, wetted_area: float, cs_x: float,
+    cs_z: float, p: np.ndarray,
+) -> tuple[float, float, float]:
+    """:func:`damping_earth` with its skin-friction coefficients ``cs_x, cs_z`` (-) given."""
     # selects in place of branches: the batched step (uavbuoy_gym.plant_batch) needs a
     # straight-line loop body
-    authors = p[P_FRAME_AUTHORS] > 0.5
-    ittc = p[P_ITTC] > 0.5
-    nu_x = select(authors, c * eta_x + s * eta_z, c * eta_x - s * eta_z)
-    nu_z = select(authors, -s * eta_x + c * eta_z, s * eta_x + c * eta_z)
-    # the model takes Re from earth-frame components
-    re_x = select(authors, eta_x, nu_x)
-    re_z = select(authors, eta_z, nu_z)
-    cs_x = select(ittc, skin_friction_coefficient(re_x, p), p[P_CS1])
-    cs_z = select(ittc, skin_friction_coefficient(re_z, p), p[P_CS2])
+    nu_x, nu_z = _buoy_frame(s, c, eta_x, eta_z, p[P_FRAME_AUTHORS] > 0.5)
     half_rho = 0.5 * p[P_RHO]
     ds_x = abs(nu_x) * wetted_area * half_rho * cs_x
     ds_z = abs(nu_z) * wetted_area * half_rho * cs_z

@@ -43,8 +43,9 @@ import math
 import numpy as np
 from numba import njit
 
-from uavbuoy_gym.cable import elastic_accelerations, elevation_acceleration
+from uavbuoy_gym.cable import elastic_accelerations_with_friction, elevation_acceleration
 from uavbuoy_gym.elementary import exp, fmin
+from uavbuoy_gym.hydro import friction_coefficients, friction_speeds
 from uavbuoy_gym.layout import (
     N_OUTPUTS,
     P_CABLE_ELASTIC,
@@ -134,7 +135,8 @@ MIN_ROWS = 4
 # rows of the scratch array: the RK4 state x (10), the stage state, the four stage rates, the
 # rates a stage evaluates, the stage's sea (zeta, v_wx, v_wz, slope, capped height), per-env
 # stage times, wind and lag outputs, the step's start time and lag states, the crest heights,
-# the outputs (in the order Y_*, before they are copied into Y), then the seas
+# the skin friction along the buoy's two axes, the outputs (in the order Y_*, before they are
+# copied into Y), then the seas
 _NX = 10
 R_X = 0
 R_XS = R_X + _NX
@@ -152,13 +154,15 @@ R_T0 = R_Y2 + 1  # t_k of the step (s)
 R_Y1K = R_T0 + 1  # lag outputs at t_k (N, N m)
 R_Y2K = R_Y1K + 1
 R_CREST = R_Y2K + 1  # the sea's crest_height per env (m)
-R_OUT = R_CREST + 1
+R_CS = R_CREST + 1  # the stage's friction speeds (m/s), then skin-friction coefficients (-)
+R_OUT = R_CS + 2
 R_WAVES = R_OUT + N_OUTPUTS  # component n's column c is row R_WAVES + n WAVE_COLUMNS + c
 # offsets of those rows in the flat array
 _X, _XS, _K1, _KS = R_X * _W, R_XS * _W, R_K1 * _W, R_KS * _W
 _ZETA, _VWX, _VWZ, _SLOPE, _HEIGHT = ((R_SEA + i) * _W for i in range(5))
 _T, _WIND, _Y1, _Y2 = R_T * _W, R_WIND * _W, R_Y1 * _W, R_Y2 * _W
 _T0, _Y1K, _Y2K, _CREST, _OUT = R_T0 * _W, R_Y1K * _W, R_Y2K * _W, R_CREST * _W, R_OUT * _W
+_CSX, _CSZ = R_CS * _W, (R_CS + 1) * _W
 
 
 @njit(cache=True, inline="always")
@@ -263,14 +267,15 @@ def _rates(w: np.ndarray, p: np.ndarray, current: np.ndarray, nb: int,
     for b in range(nb):
         w[_WIND + b] = wind_speed(w[_T + b], p)
     _sea_at_buoys(w, _XS, p[P_H], current, nb, n_components)
+    _skin_friction(w, _XS, p, nb, False)
     for b in range(nb):
         sb, cb, u1, u2, v_im, awt = buoy_terms(w[_ZETA + b], w[_SLOPE + b], w[_XS + _W + b],
                                                w[_Y1 + b], w[_Y2 + b], False, p)
-        d = elastic_accelerations(
+        d = elastic_accelerations_with_friction(
             w[_XS + b], w[_XS + _W + b], w[_XS + 2 * _W + b], w[_XS + 3 * _W + b],
             w[_XS + 4 * _W + b], w[_XS + 5 * _W + b], w[_XS + 6 * _W + b],
             w[_XS + 7 * _W + b], w[_XS + 8 * _W + b], u1, u2, sb, cb, v_im, awt,
-            w[_VWX + b], w[_VWZ + b], p, w[_WIND + b])
+            w[_VWX + b], w[_VWZ + b], w[_CSX + b], w[_CSZ + b], p, w[_WIND + b])
         w[_KS + b] = w[_XS + 4 * _W + b]
         w[_KS + _W + b] = w[_XS + 5 * _W + b]
         w[_KS + 2 * _W + b] = w[_XS + 6 * _W + b]
@@ -281,6 +286,23 @@ def _rates(w: np.ndarray, p: np.ndarray, current: np.ndarray, nb: int,
         w[_KS + 7 * _W + b] = d[3]
         w[_KS + 8 * _W + b] = w[_XS + 9 * _W + b]
         w[_KS + 9 * _W + b] = d[4]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _skin_friction(w: np.ndarray, xs: int, p: np.ndarray, nb: int, outputs: bool) -> None:
+    # hydro.friction_coefficients of every env at the state in rows xs... and the sea of rows
+    # R_SEA..., into rows R_CS: the speeds in one widened loop, their log10 in another.
+    # In the rate loop, log10's table lookups (scalar loads, as AVX2 gathers are slow on
+    # this CPU family) made LLVM's cost model leave the whole loop scalar.
+    # ``outputs``: the step's first evaluation, where the buoy pitch may be forced to zero
+    for b in range(nb):
+        first = outputs & (w[xs + 9 * _W + b] == 0.0)
+        sb, cb, _, _, _, _ = buoy_terms(w[_ZETA + b], w[_SLOPE + b], w[xs + _W + b],
+                                        w[_Y1 + b], w[_Y2 + b], first, p)
+        w[_CSX + b], w[_CSZ + b] = friction_speeds(
+            sb, cb, w[xs + 4 * _W + b] - w[_VWX + b], w[xs + 5 * _W + b] - w[_VWZ + b], p)
+    for b in range(nb):
+        w[_CSX + b], w[_CSZ + b] = friction_coefficients(w[_CSX + b], w[_CSZ + b], p)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -477,15 +499,17 @@ def _elastic_outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, n_compone
             w[zeta_u + b] += _get(w, a + b) * surface_sine(
                 _get(w, om + b), _get(w, k + b), _get(w, d + b), _get(w, ph + b),
                 w[_X + 2 * _W + b], w[_T + b])
+    _skin_friction(w, _X, p, nb, True)
     for b in range(nb):
         xb, zb = w[_X + b], w[_X + _W + b]
         xu, zu = w[_X + 2 * _W + b], w[_X + 3 * _W + b]
         sb, cb, u1, u2, v_im, awt = buoy_terms(w[_ZETA + b], w[_SLOPE + b], zb, w[_Y1 + b],
                                                w[_Y2 + b], w[_X + 9 * _W + b] == 0.0, p)
-        xbdd, zbdd, xudd, zudd, thdd, tension, r, rd, tension_uav = elastic_accelerations(
-            xb, zb, xu, zu, w[_X + 4 * _W + b], w[_X + 5 * _W + b], w[_X + 6 * _W + b],
-            w[_X + 7 * _W + b], w[_X + 8 * _W + b], u1, u2, sb, cb, v_im, awt, w[_VWX + b],
-            w[_VWZ + b], p, w[_WIND + b])
+        xbdd, zbdd, xudd, zudd, thdd, tension, r, rd, tension_uav = (
+            elastic_accelerations_with_friction(
+                xb, zb, xu, zu, w[_X + 4 * _W + b], w[_X + 5 * _W + b], w[_X + 6 * _W + b],
+                w[_X + 7 * _W + b], w[_X + 8 * _W + b], u1, u2, sb, cb, v_im, awt,
+                w[_VWX + b], w[_VWZ + b], w[_CSX + b], w[_CSZ + b], p, w[_WIND + b]))
         dx, dz = xu - xb, zu - zb
         w[_OUT + Y_XBDD * _W + b] = xbdd
         w[_OUT + Y_ZBDD * _W + b] = zbdd
