@@ -207,8 +207,12 @@ def test_bad_actions():
     for bad in ([np.nan, 0.0], [0.0, np.inf]):
         with pytest.raises(ValueError, match="NaN or inf"):
             env.step(np.array(bad))
-    with pytest.raises(ValueError, match="2 numbers"):
-        env.step(np.zeros(3))
+    # anything but two numbers, broadcasting included (one number would act as both)
+    for bad in (np.zeros(3), [0.5], np.float32(0.5), np.zeros((1, 2)), [[0.0], [0.0]], "ab"):
+        with pytest.raises(ValueError, match="2 numbers"):
+            env.step(bad)
+    env.step([-0.45, 0.0])  # a list or tuple of two is an action
+    env.step((-0.45, 0.0))
     # out of range is clipped: +5 acts as +1
     e1, e2 = gym.make(ENV_ID), gym.make(ENV_ID)
     e1.reset(seed=3)

@@ -101,8 +101,12 @@ def test_vector_bad_input():
     venv.reset(seed=0)
     with pytest.raises(ValueError, match=r"actions\[1\] contains NaN"):
         venv.step(np.array([[0.0, 0.0], [np.nan, 0.0]]))
-    with pytest.raises(ValueError, match="shape"):
-        venv.step(np.zeros((3, 2)))
+    # no broadcasting: one env's action, or one number, for all is a mistake
+    for bad in (np.zeros((3, 2)), np.zeros(2), np.zeros((1, 2)), 0.5, [[0.0, 0.0, 0.0]] * 2):
+        with pytest.raises(ValueError, match=r"actions must have shape \(2, 2\), got"):
+            venv.step(bad)
+    obs, *_ = venv.step([[0.0, 0.0], [0.1, 0.0]])  # a nested list of that shape is fine
+    assert obs.shape[0] == 2
     with pytest.raises(ConfigError, match="num_envs"):
         UAVBuoyVectorEnv(0)
     with pytest.raises(ConfigError, match="contol_frequency: unknown option"):

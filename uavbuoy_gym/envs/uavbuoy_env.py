@@ -31,6 +31,8 @@ __all__ = ["UAVBuoyEnv"]
 
 REFERENCE_POLICY_GROUP = "uavbuoy_gym.reference_policies"
 
+#: where the action lies in the env's buffer: after its outputs row (core.packed_offsets)
+_O_ACT = core.N_OUT
 # a step's info starts as a copy of this, whose values are then written over: a dict made
 # at its full size costs less than one that grows key by key (0.5 of 3.2 us on the AMD EPYC)
 _INFO_TEMPLATE = dict.fromkeys((*core.INFO_KEYS, "termination_reason"))
@@ -220,9 +222,17 @@ class UAVBuoyEnv(core.BoundKernel, gym.Env):
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (and after an episode ended)")
         try:
-            self._act[0] = action
-        except (ValueError, TypeError):
-            raise ValueError(f"action must be 2 numbers, got {action!r}") from None
+            # an array of two: its numbers straight into the buffer (80 ns against numpy's
+            # 250 for the assignment below, which takes anything else)
+            self._buf[_O_ACT], self._buf[_O_ACT + 1] = action.tolist()
+        except (AttributeError, TypeError, ValueError):
+            # anything else of shape (2,); numpy's assignment alone would broadcast one number
+            try:
+                if np.shape(action) != (2,):
+                    raise ValueError
+                self._act[0] = action
+            except (ValueError, TypeError):
+                raise ValueError(f"action must be 2 numbers, got {action!r}") from None
         ended = self._kernel(self._buf_view, self._cfg_vec)
         if ended < 0:
             raise ValueError(f"action contains NaN or inf: {np.asarray(action).tolist()}")

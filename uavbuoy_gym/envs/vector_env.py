@@ -210,10 +210,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         # no env restarts in this step, and usually none ends: the step of same-step
         # autoreset adapters, which restart the envs themselves, in the fewest Python
         # operations and calls (in a training loop each runs from cold caches)
-        try:
-            self._act[:] = actions
-        except (ValueError, TypeError):
-            raise self._shape_error(actions) from None
+        self._set_actions(actions)
         ended = self._kernel(*self._step_all)
         self.n_ended = ended
         if ended or self._reference is not None:
@@ -232,10 +229,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
             # failure (0/0 in the cable direction)
             raise RuntimeError("call reset() before step()")
         resetting = self._autoreset.copy()
-        try:
-            self._act[:] = actions
-        except (ValueError, TypeError):
-            raise self._shape_error(actions) from None
+        self._set_actions(actions)
         np.logical_not(resetting, out=self._mask)
         try:
             ended = self._kernel(*self._step_all)
@@ -270,9 +264,16 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
             self._update_reference(~done)
         return self._obs.copy(), rewards, terminated, truncated
 
-    def _shape_error(self, actions: Any) -> ValueError:
-        return ValueError(f"actions must have shape ({self.num_envs}, 2), got "
-                          f"{np.shape(actions)}")
+    def _set_actions(self, actions: Any) -> None:
+        # exactly (num_envs, 2): numpy's assignment alone would broadcast one env's action
+        # (or one number) to all
+        try:
+            if np.shape(actions) != self._act.shape:
+                raise ValueError
+            self._act[:] = actions
+        except (ValueError, TypeError):
+            raise ValueError(f"actions must have shape ({self.num_envs}, 2), got "
+                             f"{np.shape(actions)}") from None
 
     @staticmethod
     def output_column(key: str) -> int:
