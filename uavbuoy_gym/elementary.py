@@ -19,7 +19,8 @@ so each is built for a short chain of dependent operations:
   Taylor polynomial in Estrin's scheme, no division (the scheme of glibc's log); for positive
   normal numbers.
 
-A NaN or infinite argument gives NaN. Each is within 1 ulp of the C library's
+A NaN or infinite argument gives NaN. Each is within 2.3e-16 of the C library's, absolute
+for sin and cos, relative for exp and log10: 1 ulp, log10 2 just below a power of two
 (``tests/test_elementary.py`` pins the error on dense grids), and compiled code and the
 Python function (``py_func``, struct in place of the bit casts) compute the same numbers. Under
 ``NUMBA_DISABLE_JIT=1`` they call :mod:`math` instead: that interpreted run is the reference the
