@@ -273,8 +273,9 @@ def exp(x: float) -> float:
     kd -= _SHIFT
     r = fma(kd, -_LN2N_LO, fma(kd, -_LN2N_HI, x))
     i = k & (_EXP_N - 1)
-    # 2^(k/128) = 2^(k >> 7) 2^(i/128): the first in the exponent field of the second
-    scale = _float(_EXP_HEAD[i] + ((k >> _EXP_BITS) << 52))
+    # 2^(k/128) = 2^((k - i)/128) 2^(i/128): the first in the exponent field of the second,
+    # by a left shift (AVX2 widens no arithmetic right shift of int64)
+    scale = _float(_EXP_HEAD[i] + ((k - i) << (52 - _EXP_BITS)))
     r2 = r * r
     t = _EXP_TAIL[i] + r + r2 * fma(r2, fma(r, _E5, _E4), fma(r, _E3, 0.5))
     return fma(scale, t, scale) + nan

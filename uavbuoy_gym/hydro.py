@@ -119,7 +119,7 @@ def friction_speeds(s: float, c: float, eta_x: float, eta_z: float,
 @njit(cache=True, inline="always")
 def _buoy_frame(s: float, c: float, eta_x: float, eta_z: float,
                 authors: bool) -> tuple[float, float]:
-    # R^T eta, or with the model's rotation R eta (spec 11.9)
+    # R eta with R = [[c, -s], [s, c]], or with the model's rotation (spec 11.9) R^T eta
     return (select(authors, c * eta_x + s * eta_z, c * eta_x - s * eta_z),
             select(authors, -s * eta_x + c * eta_z, s * eta_x + c * eta_z))
 

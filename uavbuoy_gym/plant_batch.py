@@ -292,8 +292,8 @@ def _rates(w: np.ndarray, p: np.ndarray, current: np.ndarray, nb: int,
 def _skin_friction(w: np.ndarray, xs: int, p: np.ndarray, nb: int, outputs: bool) -> None:
     # hydro.friction_coefficients of every env at the state in rows xs... and the sea of rows
     # R_SEA..., into rows R_CS: the speeds in one widened loop, their log10 in another.
-    # In the rate loop, log10's table lookups (scalar loads, as AVX2 gathers are slow on
-    # this CPU family) made LLVM's cost model leave the whole loop scalar.
+    # In the rate loop, log10's table lookups (scalar loads: LLVM emits no AVX2 gathers for
+    # Zen) made its cost model leave the whole loop scalar.
     # ``outputs``: the step's first evaluation, where the buoy pitch may be forced to zero
     for b in range(nb):
         first = outputs & (w[xs + 9 * _W + b] == 0.0)
