@@ -102,12 +102,12 @@ def _counting_math() -> SimpleNamespace:
     return ns
 
 
+_FMA = elementary.fma
+
+
 def _counting_fma(a: float, b: float, c: float) -> CountingFloat:
     COUNTS["fma"] += 1
     return CountingFloat(_FMA(float(a), float(b), float(c)))
-
-
-_FMA = elementary.fma
 
 
 def _objects(a: np.ndarray) -> np.ndarray:

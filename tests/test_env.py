@@ -211,8 +211,14 @@ def test_bad_actions():
     for bad in (np.zeros(3), [0.5], np.float32(0.5), np.zeros((1, 2)), [[0.0], [0.0]], "ab"):
         with pytest.raises(ValueError, match="2 numbers"):
             env.step(bad)
-    env.step([-0.45, 0.0])  # a list or tuple of two is an action
-    env.step((-0.45, 0.0))
+    # a list or tuple of two is the same action as the array (and the refused ones above
+    # stepped nothing: a twin reset alike agrees)
+    twin = gym.make(ENV_ID)
+    twin.reset(seed=0)
+    for action in ([-0.45, 0.1], (-0.4, 0.0)):
+        obs, *_ = env.step(action)
+        obs_twin, *_ = twin.step(np.array(action))
+        assert np.array_equal(obs, obs_twin)
     # out of range is clipped: +5 acts as +1
     e1, e2 = gym.make(ENV_ID), gym.make(ENV_ID)
     e1.reset(seed=3)

@@ -102,11 +102,17 @@ def test_vector_bad_input():
     with pytest.raises(ValueError, match=r"actions\[1\] contains NaN"):
         venv.step(np.array([[0.0, 0.0], [np.nan, 0.0]]))
     # no broadcasting: one env's action, or one number, for all is a mistake
-    for bad in (np.zeros((3, 2)), np.zeros(2), np.zeros((1, 2)), 0.5, [[0.0, 0.0, 0.0]] * 2):
+    for bad in (np.zeros((3, 2)), np.zeros(2), np.zeros((1, 2)), 0.5, [[0.0, 0.0, 0.0]] * 2,
+                [[0.0, 0.0], [0.0]]):
         with pytest.raises(ValueError, match=r"actions must have shape \(2, 2\), got"):
             venv.step(bad)
-    obs, *_ = venv.step([[0.0, 0.0], [0.1, 0.0]])  # a nested list of that shape is fine
-    assert obs.shape[0] == 2
+    # a nested list of that shape is the same action as the array (the refused ones stepped
+    # nothing: a twin reset alike gives the same observation)
+    twin = UAVBuoyVectorEnv(2)
+    twin.reset(seed=0)
+    obs, *_ = venv.step([[-0.45, 0.0], [-0.4, 0.1]])
+    obs_twin, *_ = twin.step(np.array([[-0.45, 0.0], [-0.4, 0.1]]))
+    assert np.array_equal(obs, obs_twin)
     with pytest.raises(ConfigError, match="num_envs"):
         UAVBuoyVectorEnv(0)
     with pytest.raises(ConfigError, match="contol_frequency: unknown option"):

@@ -266,14 +266,18 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
 
     def _set_actions(self, actions: Any) -> None:
         # exactly (num_envs, 2): numpy's assignment alone would broadcast one env's action
-        # (or one number) to all
+        # (or one number) to all. An array's own shape, as np.shape costs 250 ns a step
+        shape = getattr(actions, "shape", None)
         try:
-            if np.shape(actions) != self._act.shape:
+            if shape is None:  # a list or other sequence
+                actions = np.asarray(actions, dtype=np.float64)
+                shape = actions.shape
+            if shape != self._act.shape:
                 raise ValueError
             self._act[:] = actions
         except (ValueError, TypeError):
             raise ValueError(f"actions must have shape ({self.num_envs}, 2), got "
-                             f"{np.shape(actions)}") from None
+                             f"{shape if shape is not None else 'a ragged sequence'}") from None
 
     @staticmethod
     def output_column(key: str) -> int:
