@@ -19,7 +19,9 @@ from numba import njit
 
 from agents.controllers.fsvc import N_FSVC_STATE, FSVCGains, fsvc_law
 from agents.controllers.pid import N_PID_STATE, PIDGains, pid_law
+from uavbuoy_gym.envs.core import bind
 from uavbuoy_gym.envs.observation import fill_measurements, measurement_columns
+from uavbuoy_gym.envs.reference import commands_call
 from uavbuoy_gym.measurements import N_MEAS
 from uavbuoy_gym.params import PlantParams
 
@@ -122,6 +124,31 @@ class ReferencePolicy:
         else:
             self.rows(obs, self._scales, self._columns, self._packed, state, out)
         return out[:, :2]
+
+    def bind_commands(self, observation: np.ndarray, state: np.ndarray
+                      ) -> tuple[Callable[[], None], np.ndarray]:
+        """:meth:`commands` of exactly these arrays as a call without arguments, for an env
+        that asks at every step: ``(call, cmd)``, where ``call()`` writes the commands of
+        ``observation`` ``(batch, n_obs)`` into ``cmd`` ``(batch, 2)`` and updates ``state``,
+        reading both arrays as they are then (the caller changes them in place). The compiled
+        batch function is bound to their types (:func:`uavbuoy_gym.envs.core.bind`: no type
+        dispatch) and its output made once. In a PPO loop of 8 envs
+        (configs/train/ppo_residual.yaml), where every call runs from cold caches, the env's
+        reference update took 27-32 us through :meth:`commands` and the dispatch of
+        :func:`~uavbuoy_gym.envs.core.show_reference`."""
+        obs = observation
+        if (self.rows is None or obs.ndim != 2 or obs.dtype != np.float64
+                or not obs.flags.c_contiguous or state.dtype != np.float64
+                or not state.flags.c_contiguous):
+            return commands_call(self, observation, state)
+        out = np.zeros((obs.shape[0], 8))
+        args = (obs, self._scales, self._columns, self._packed, state, out)
+        rows = bind(self.rows, args)
+
+        def call() -> None:
+            rows(*args)
+
+        return call, out[:, :2]
 
     def command(self, observation: np.ndarray) -> tuple[float, float]:
         """One env's command from its observation, with the internally kept state."""

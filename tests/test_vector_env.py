@@ -11,6 +11,7 @@ from gymnasium.vector import AutoresetMode
 
 import uavbuoy_gym
 from uavbuoy_gym.envs import core
+from uavbuoy_gym.envs.config import scenario_dir
 from uavbuoy_gym.envs.vector_env import UAVBuoyVectorEnv
 from uavbuoy_gym.scenario import ConfigError
 from uavbuoy_gym.sea import WAVE_PHASE
@@ -332,26 +333,95 @@ def test_sb3_adapter_episode_statistics_are_vec_monitors():
     assert type(make_sb3_vec_env("native", 2)) is NativeVecEnv
 
 
-@pytest.mark.parametrize("kwargs", [{}, {"setpoint": "random"}, {"scenario": "irregular_c2"},
-                                    {"random_phases": False}])
-def test_restart_row_writes_what_episode_scenario_and_write_row_write(kwargs):
-    """The same-step restart's shortcut (the scenario's packed sea with the drawn phases, no
-    episode Sea built) draws the same numbers in the same order and writes the same row and
-    sea, bit for bit, as the general path; seas it does not cover take the general path."""
+RANDOM_FREQUENCY = "random_frequency"  # test_restart_row's irregular sea drawing frequencies
+
+
+@pytest.mark.parametrize(("kwargs", "shortcut"), [
+    ({}, True), ({"setpoint": "random"}, True), ({"scenario": "irregular_c2"}, True),
+    ({"scenario": "irregular_c2", "setpoint": "random"}, True), ({"random_phases": False}, False),
+    ({"scenario": "irregular_c2", "random_phases": False}, False),
+    ({"scenario": RANDOM_FREQUENCY}, False)])
+def test_restart_row_writes_what_episode_scenario_and_write_row_write(kwargs, shortcut, tmp_path):
+    """The same-step restart's shortcut (a packed sea with the drawn phases, no episode Sea
+    built: regular seas and equal-energy irregular ones) draws the same numbers in the same
+    order and writes the same row and sea, bit for bit, as the general path; seas it does not
+    cover (fixed phases, drawn frequencies) take the general path."""
+    drawn_frequencies = kwargs.get("scenario") == RANDOM_FREQUENCY
+    if drawn_frequencies:
+        text = (scenario_dir() / "irregular_c2.yaml").read_text()
+        path = tmp_path / "random_frequency.yaml"
+        path.write_text(text.replace("  direction: 1\n",
+                                     "  direction: 1\n  discretisation: random_frequency\n"))
+        kwargs = {"scenario": str(path)}
     venv = UAVBuoyVectorEnv(1, threads=False, **kwargs)
     model = venv.model
-    shortcut = kwargs in ({}, {"setpoint": "random"})
+    if drawn_frequencies:
+        assert model.scenario.sea.discretisation == RANDOM_FREQUENCY
     assert (model._phased_sea is not None) == shortcut
     ws, waves = venv._ws[0].copy(), venv._waves[0].copy()
     ws_ref, waves_ref = ws.copy(), waves.copy()
     rng, rng_ref = np.random.default_rng(7), np.random.default_rng(7)
+    drawn = []
     for _ in range(4):
         model.restart_row(ws, waves, rng)
         model.write_row(ws_ref, waves_ref, model.episode_scenario(rng_ref, {}))
         assert np.array_equal(ws, ws_ref) and np.array_equal(waves, waves_ref)
         assert rng.bit_generator.state == rng_ref.bit_generator.state
-    if shortcut:  # the phases are drawn ones, not the scenario's
-        assert not np.array_equal(waves[:, WAVE_PHASE], model.scenario.packed_sea()[:, WAVE_PHASE])
+        drawn.append(waves[:, WAVE_PHASE].copy())
+    if shortcut:  # the phases are drawn ones, new at every restart
+        assert not np.array_equal(drawn[0], drawn[1])
+        assert not np.array_equal(drawn[0], model._phased_sea[:, WAVE_PHASE])
+
+
+@pytest.mark.parametrize("name", ["FSVCPolicy", "PIDPolicy"])
+@pytest.mark.parametrize("generic", [False, True])
+def test_bound_commands_equal_commands(name, generic):
+    """``bind_commands``' call (bound compiled code, or ``commands`` and a copy for a policy
+    without a batch function of its own) writes what ``commands`` returns, and the same
+    controller states, reading the arrays as they are at each call."""
+    import agents.policies
+
+    cls = getattr(agents.policies, name)
+    if generic:
+        cls = type("Generic", (cls,), {"rows": None})
+    venv = UAVBuoyVectorEnv(3)
+    obs_live, _ = venv.reset(seed=0)
+    obs = obs_live.copy()
+    a, b = cls.for_env(venv), cls.for_env(venv)
+    sa, sb = a.initial_state(3), b.initial_state(3)
+    call, cmd = b.bind_commands(obs, sb)
+    for _ in range(20):
+        call()
+        assert np.array_equal(a.commands(obs, sa), cmd) and np.array_equal(sa, sb)
+        obs[:] = venv.step(np.tile([-0.45, 0.0], (3, 1)))[0]
+    assert np.any(sa != 0.0)
+
+
+@pytest.mark.parametrize("vector", [False, True])
+def test_residual_env_unpickled_binds_its_reference_to_its_own_arrays(vector):
+    """The residual mode's reference update is code bound to the env's arrays
+    (``bind_reference``): an unpickled env binds it again to its own, so that it continues
+    as the original does and stepping it leaves the original as it was."""
+    def make():
+        if vector:
+            return UAVBuoyVectorEnv(2, action_mode="residual")
+        return gym.make(ENV_ID, action_mode="residual").unwrapped
+
+    env, twin = make(), make()
+    env.reset(seed=3)
+    twin.reset(seed=3)
+    act = np.array([[0.1, -0.05], [0.0, 0.02]]) if vector else np.array([0.1, -0.05])
+    for _ in range(5):
+        env.step(act)
+        twin.step(act)
+    clone = pickle.loads(pickle.dumps(env))
+    for _ in range(5):
+        c = clone.step(act)[0]
+    for _ in range(5):
+        e, t = env.step(act)[0], twin.step(act)[0]
+    assert np.array_equal(e, t) and np.array_equal(c, e)
+    ref = env.observation_index["ref_action_0"]
+    assert np.all(np.atleast_2d(e)[:, ref] != np.atleast_2d(env.step(act)[0])[:, ref])
 
 
 def test_step_before_reset_is_a_clear_error():

@@ -589,10 +589,10 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.nd
 @njit(cache=True, error_model="numpy")
 def _step_any(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
               obs: np.ndarray, out: np.ndarray, mask: np.ndarray, work: np.ndarray,
-              flags: np.ndarray) -> None:
+              flags: np.ndarray, scratch: np.ndarray) -> None:
     # the widened plant step for blocks of the elastic cable wide enough for it, else row by row
     if widens(cfg[E_P0:E_P0 + N_PLANT_PARAMS], ws.shape[0]):
-        _step_block(ws, cfg, waves, actions, obs, out, mask, work, flags)
+        _step_block(ws, cfg, waves, actions, obs, out, mask, work, flags, scratch)
         return
     for b in range(ws.shape[0]):
         if mask[b]:
@@ -602,8 +602,9 @@ def _step_any(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
 @njit(cache=True, error_model="numpy")
 def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
                 obs: np.ndarray, out: np.ndarray, mask: np.ndarray, work: np.ndarray,
-                flags: np.ndarray) -> None:
-    """One control step of the rows of ``ws`` where ``mask`` is set (actions finite).
+                flags: np.ndarray, scratch: np.ndarray) -> None:
+    """One control step of the rows of ``ws`` where ``mask`` is set (actions finite), with the
+    widened plant step's ``scratch`` (:func:`uavbuoy_gym.plant_batch.scratch_size` floats).
 
     The physics substeps go through :mod:`uavbuoy_gym.plant_batch`, all rows at a time; the
     pitch loop, the running metrics and the constraint margins are taken row by row between
@@ -617,14 +618,11 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
     nsub = int(cfg[E_NSUB])
     # the work arrays, views of the caller's buffers (packed_offsets): currents, commands,
     # per-row tracks (worst taut, hanging, fly-over and UAV-clearance margins, previous
-    # thrust, sum of the thrust samples, the crest top); the widened plant step's scratch is
-    # the block's own
-    # (its rows are BLOCK_WIDTH wide whatever the block's size), and the active and failed flags
+    # thrust, sum of the thrust samples, the crest top), and the active and failed flags
     cur = work[0:nb]
     u1c = work[nb:2 * nb]
     u2c = work[2 * nb:3 * nb]
     track = work[3 * nb:_WORK_ROWS * nb].reshape((7, nb))
-    scratch = np.empty(scratch_size(waves.shape[1]))
     prepare_seas(waves, p, scratch)
     active = flags[0:nb]
     failed = flags[nb:2 * nb]
@@ -768,11 +766,14 @@ def _count_ended(out: np.ndarray, mask: np.ndarray) -> int:
 @njit(cache=True, error_model="numpy")
 def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
               obs: np.ndarray, out: np.ndarray, mask: np.ndarray, work: np.ndarray,
-              flags: np.ndarray) -> tuple[int, int]:
+              flags: np.ndarray, scratch: np.ndarray) -> tuple[int, int]:
     """One control step of the rows where ``mask`` is set, under normalised ``actions``
     (B, 2), clipped in place; ``work, flags``: B _WORK_ROWS floats and 2 B flags to work in
     (in the envs' buffers, :func:`packed_offsets`). The rows go in blocks
-    of :data:`uavbuoy_gym.plant_batch.BLOCK_WIDTH`, the widest the widened plant step takes.
+    of :data:`uavbuoy_gym.plant_batch.BLOCK_WIDTH`, the widest the widened plant step takes,
+    one after the other in ``scratch`` (:func:`uavbuoy_gym.plant_batch.scratch_size` floats,
+    the caller's: allocated at every step, its 150 KB for a 32-component sea cost 9 us of a
+    step that a training loop runs from cold caches).
 
     Returns ``(bad, ended)``: ``bad`` is -1, or, without stepping anything, the first row
     whose action is not finite; ``ended`` is how many of the stepped rows ended their episode
@@ -785,7 +786,8 @@ def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
     for lo in range(0, n, BLOCK_WIDTH):
         hi = min(lo + BLOCK_WIDTH, n)
         _step_any(ws[lo:hi], cfg, waves[lo:hi], actions[lo:hi], obs[lo:hi], out[lo:hi],
-                  mask[lo:hi], work[lo * _WORK_ROWS:hi * _WORK_ROWS], flags[2 * lo:2 * hi])
+                  mask[lo:hi], work[lo * _WORK_ROWS:hi * _WORK_ROWS], flags[2 * lo:2 * hi],
+                  scratch)
     return -1, _count_ended(out, mask)
 
 
@@ -847,16 +849,19 @@ def step_packed(buf: np.ndarray, cfg: np.ndarray) -> int:
 
 
 @njit(cache=True, error_model="numpy")
-def step_rows_packed(buf: np.ndarray, bools: np.ndarray, cfg: np.ndarray) -> int:
+def step_rows_packed(buf: np.ndarray, bools: np.ndarray, cfg: np.ndarray,
+                     scratch: np.ndarray) -> int:
     """:func:`step_rows` of n envs whose float arrays are packed in ``buf``
-    (:func:`packed_offsets`) and whose mask and flags are ``bools`` (n then 2 n entries):
-    ``ended``, or ``-1 - bad`` if row ``bad``'s action is not finite (nothing stepped).
+    (:func:`packed_offsets`) and whose mask and flags are ``bools`` (n then 2 n entries), in
+    the widened plant step's ``scratch``: ``ended``, or ``-1 - bad`` if row ``bad``'s action
+    is not finite (nothing stepped).
 
     In a training loop the step runs from caches the learner's update has emptied, and there
     unboxing nine arrays was most of the kernel call's fixed cost."""
     n = bools.shape[0] // 3
     out, actions, obs, ws, work, waves = _unpack(buf, cfg, n)
-    bad, ended = step_rows(ws, cfg, waves, actions, obs, out, bools[:n], work, bools[n:])
+    bad, ended = step_rows(ws, cfg, waves, actions, obs, out, bools[:n], work, bools[n:],
+                           scratch)
     return ended if bad < 0 else -1 - bad
 
 
@@ -922,7 +927,7 @@ def step_rows_parallel(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actio
                        obs: np.ndarray, out: np.ndarray, mask: np.ndarray,
                        work: np.ndarray, flags: np.ndarray, nblocks: int) -> tuple[int, int]:
     """:func:`step_rows` with the rows cut into ``nblocks`` blocks spread over threads
-    (:func:`parallel_blocks`)."""
+    (:func:`parallel_blocks`), each widened block in a scratch array of its own."""
     bad = first_invalid_action(actions, mask)
     if bad >= 0:
         return bad, 0
@@ -930,6 +935,8 @@ def step_rows_parallel(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actio
     for i in prange(nblocks):
         lo = i * n // nblocks
         hi = (i + 1) * n // nblocks
+        wide = widens(cfg[E_P0:E_P0 + N_PLANT_PARAMS], hi - lo)
         _step_any(ws[lo:hi], cfg, waves[lo:hi], actions[lo:hi], obs[lo:hi], out[lo:hi],
-                  mask[lo:hi], work[lo * _WORK_ROWS:hi * _WORK_ROWS], flags[2 * lo:2 * hi])
+                  mask[lo:hi], work[lo * _WORK_ROWS:hi * _WORK_ROWS], flags[2 * lo:2 * hi],
+                  np.empty(scratch_size(waves.shape[1]) if wide else 0))
     return -1, _count_ended(out, mask)

@@ -70,6 +70,17 @@ class EnvModel:
         # them, the phases not changing the Stokes drift the setpoint removes (an irregular
         # sea is realised per episode, never the scenario's own)
         self._start = None if packed is None else self.start_vector(self.scenario, packed)
+        # an equal-energy irregular sea draws nothing but its phases either (spectra.synthesize):
+        # any realisation's packed sea, with the drawn phases in its column, is the episode's,
+        # and so is its start vector. Its 32 WaveComponent and Sea validations took about
+        # 130 of a restart's 170 us
+        sea = self.scenario.sea
+        if (cfg.random_phases and self.scenario.irregular and self.scenario.n_components
+                and sea.discretisation == "equal_energy"):
+            realized = self.scenario.realize(np.random.default_rng(0))
+            self._phased_sea = realized.packed_sea()
+            self._phased_sea.flags.writeable = False
+            self._start = self.start_vector(realized, self._phased_sea)
         self._setpoint_arrays = self._profile_arrays(self.scenario.setpoint)
 
     def _random_speed_range(self) -> tuple[float, float]:
@@ -238,10 +249,11 @@ class EnvModel:
         """``write_row(row, waves, episode_scenario(rng, {}))``, the same draws and the same
         numbers, for the episodes that same-step autoreset starts without reporting them.
 
-        Where the episodes draw only the phases of a regular sea, no episode ``Scenario`` is
-        built: the packed sea is the scenario's with the drawn phases in their column, the
-        start vector the scenario's, and a drawn setpoint goes to :func:`core.start_row` as
-        plain numbers. In a PPO loop of 8 envs the general path took about 130 us of an ended
+        Where the episodes draw only the phases of a regular sea or of an equal-energy
+        irregular one, no episode ``Scenario`` is built: the packed sea is the scenario's (or
+        a realisation's) with the drawn phases in their column, the start vector the
+        scenario's (the realisation's), and a drawn setpoint goes to :func:`core.start_row`
+        as plain numbers. In a PPO loop of 8 envs the general path took about 130 us of an ended
         step (AMD EPYC, about one step in 25 ends an episode early in training).
         """
         if self._phased_sea is None:

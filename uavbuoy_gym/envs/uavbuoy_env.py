@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from array import array
-from importlib.metadata import entry_points
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -13,6 +12,7 @@ from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import make_config
 from uavbuoy_gym.envs.core import INFO_KEYS, O_REASON, O_REWARD, O_TERMINATED, O_TRUNCATED
 from uavbuoy_gym.envs.model import EnvModel
+from uavbuoy_gym.envs.reference import bind_reference, load_reference_policy
 from uavbuoy_gym.layout import (
     N_OUTPUTS,
     N_STATE,
@@ -25,11 +25,8 @@ from uavbuoy_gym.layout import (
     Y_TIME,
 )
 from uavbuoy_gym.measurements import M_TENSION, M_THB, M_U1, M_V, M_VBAR
-from uavbuoy_gym.scenario import ConfigError
 
 __all__ = ["UAVBuoyEnv"]
-
-REFERENCE_POLICY_GROUP = "uavbuoy_gym.reference_policies"
 
 #: where the action lies in the env's buffer: after its outputs row (core.packed_offsets)
 _O_ACT = core.N_OUT
@@ -38,18 +35,6 @@ _O_ACT = core.N_OUT
 _INFO_TEMPLATE = dict.fromkeys((*core.INFO_KEYS, "termination_reason"))
 #: the single env's one row, for the kernels that take a list of rows
 _ROW0 = np.zeros(1, dtype=np.int64)
-
-
-def load_reference_policy(name: str, env: UAVBuoyEnv) -> Any:
-    """The reference policy ``name`` (an entry point of group ``uavbuoy_gym.reference_policies``,
-    e.g. ``fsvc`` from ``agents``), built for ``env``."""
-    found = {ep.name: ep for ep in entry_points(group=REFERENCE_POLICY_GROUP)}
-    if name not in found:
-        raise ConfigError(
-            f"residual_reference: unknown reference policy {name!r}; allowed: "
-            f"{', '.join(sorted(found)) or '(none installed)'}"
-        )
-    return found[name].load().for_env(env)
 
 
 class UAVBuoyEnv(core.BoundKernel, gym.Env):
@@ -155,7 +140,8 @@ class UAVBuoyEnv(core.BoundKernel, gym.Env):
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
-    _BOUND = ("_buf_view", "_out", "_act", "_obs", "_ws", "_waves", "_obs_row", "_kernel")
+    _BOUND = ("_buf_view", "_out", "_act", "_obs", "_ws", "_waves", "_obs_row", "_kernel",
+              "_ref_call", "_show", "_show_args")
 
     def __init__(self, config: str | None = None, render_mode: str | None = None,
                  **kwargs: Any) -> None:
@@ -182,6 +168,7 @@ class UAVBuoyEnv(core.BoundKernel, gym.Env):
             self._ref_state = self._reference.initial_state(1)
             self._reference_entries = (self.observation_index["ref_action_0"],
                                        self.observation_index["ref_action_1"])
+            self._bind_reference()
         self._renderer = None
         self._needs_reset = True
         # whether a step that does not end the episode takes the usual path: no reference
@@ -213,9 +200,8 @@ class UAVBuoyEnv(core.BoundKernel, gym.Env):
 
     def _update_reference(self) -> None:
         """Reference command for the next step, shown to the agent in the observation."""
-        cmd = self._reference.commands(self._obs, self._ref_state)
-        core.show_reference(self._ws, self._obs, cmd, _ROW0, self._cfg_vec,
-                            *self._reference_entries)
+        self._ref_call()
+        self._show(*self._show_args)
         self._last_obs = self._obs[0].copy()
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -337,3 +323,14 @@ class UAVBuoyEnv(core.BoundKernel, gym.Env):
          self._waves) = core.packed_views(self._buf, self._cfg_vec, 1)
         self._obs_row = self._obs[0]
         self._kernel = core.bind(core.step_packed, (self._buf_view, self._cfg_vec))
+        self._ref_call = self._show = self._show_args = None
+        if getattr(self, "_reference", None) is not None:  # unpickled (not yet in __init__)
+            self._bind_reference()
+
+    def _bind_reference(self) -> None:
+        # the reference update as two calls of bound code with their arguments made once:
+        # the policy's commands (bind_commands, where it has it) and core.show_reference
+        self._ref_call, cmd = bind_reference(self._reference, self._obs, self._ref_state)
+        self._show_args = (self._ws, self._obs, cmd, _ROW0, self._cfg_vec,
+                           *self._reference_entries)
+        self._show = core.bind(core.show_reference, self._show_args)

@@ -21,6 +21,8 @@ from gymnasium.vector.utils import batch_space
 from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import make_config
 from uavbuoy_gym.envs.model import EnvModel
+from uavbuoy_gym.envs.reference import bind_reference, load_reference_policy
+from uavbuoy_gym.plant_batch import scratch_size
 from uavbuoy_gym.scenario import ConfigError
 
 __all__ = ["UAVBuoyVectorEnv"]
@@ -49,7 +51,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012
     _BOUND = ("_out", "_act", "_obs", "_ws", "_waves", "_mask", "outputs", "_step_all",
-              "_kernel")
+              "_kernel", "_ref_call", "_show", "_show_args")
 
     def __init__(self, num_envs: int, config: str | None = None, render_mode: str | None = None,
                  threads: bool | None = None, max_episode_steps: int | None = None,
@@ -95,16 +97,20 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         self._blocks = core.parallel_blocks(num_envs, numba.get_num_threads()) \
             if use_threads else 0
         self._cfg_vec = model.cfg_vec
+        # the serial kernel's scratch for the widened plant step (the threads' blocks make
+        # their own)
+        self._scratch = np.zeros(0 if self._blocks else
+                                 scratch_size(self.scenario.n_components))
         self._bind()
         self._reference = None
         self._ref_state = None
         if model.residual:
-            from uavbuoy_gym.envs.uavbuoy_env import load_reference_policy
-
             self._reference = load_reference_policy(cfg.residual_reference, self)
+            self._ref_state = self._reference.initial_state(num_envs)
             self._every_row = np.arange(num_envs)
             self._reference_entries = (self.observation_index["ref_action_0"],
                                        self.observation_index["ref_action_1"])
+            self._bind_reference()
 
     def _bind(self) -> None:
         # what is made again when unpickled (_BOUND: pickle would copy a view): the arrays as
@@ -120,10 +126,22 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         #: and end flags
         self.outputs = self._out
         self._step_all = (self._buf, self._bools, self._cfg_vec,
-                          *((self._blocks,) if self._blocks else ()))
+                          *((self._blocks,) if self._blocks else (self._scratch,)))
         self._kernel = core.bind(
             core.step_rows_packed_parallel if self._blocks else core.step_rows_packed,
             self._step_all)
+        self._ref_call = self._show = self._show_args = None
+        if getattr(self, "_reference", None) is not None:  # unpickled (not yet in __init__)
+            self._bind_reference()
+
+    def _bind_reference(self) -> None:
+        # the usual step's reference update of every env as two calls of bound code with
+        # their arguments made once: the policy's commands (bind_reference) and
+        # core.show_reference
+        self._ref_call, cmd = bind_reference(self._reference, self._obs, self._ref_state)
+        self._show_args = (self._ws, self._obs, cmd, self._every_row, self._cfg_vec,
+                           *self._reference_entries)
+        self._show = core.bind(core.show_reference, self._show_args)
 
     @property
     def unwrapped(self) -> UAVBuoyVectorEnv:
@@ -152,16 +170,16 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
     def _update_reference(self, rows: np.ndarray) -> None:
         """Reference commands of the envs in ``rows`` for their next step, shown in the
         observation (an env whose episode just ended keeps its last ones, as the single env)."""
-        if rows.all():
-            idx = self._every_row  # the usual step: the whole arrays, not copies of rows
-            cmd = self._reference.commands(self._obs, self._ref_state)
-        else:
-            idx = np.flatnonzero(rows)
-            if len(idx) == 0:
-                return
-            state = self._ref_state[idx]
-            cmd = self._reference.commands(self._obs[idx], state)
-            self._ref_state[idx] = state
+        if rows.all():  # the usual step: the whole arrays, not copies of rows
+            self._ref_call()
+            self._show(*self._show_args)
+            return
+        idx = np.flatnonzero(rows)
+        if len(idx) == 0:
+            return
+        state = self._ref_state[idx]
+        cmd = self._reference.commands(self._obs[idx], state)
+        self._ref_state[idx] = state
         core.show_reference(self._ws, self._obs, cmd, idx, self.model.cfg_vec,
                             *self._reference_entries)
 
@@ -178,8 +196,8 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         for i, s in enumerate(seeds):
             if s is not None or self._rngs[i] is None:
                 self._rngs[i], _ = seeding.np_random(s)
-        if self._reference is not None:
-            self._ref_state = self._reference.initial_state(self.num_envs)
+        if self._reference is not None:  # in place: the bound update reads this array
+            self._ref_state[:] = self._reference.initial_state(self.num_envs)
         episodes = self._start_episodes(self._all, options)
         if self._reference is not None:
             self._update_reference(self._all)
@@ -213,10 +231,14 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         self._set_actions(actions)
         ended = self._kernel(*self._step_all)
         self.n_ended = ended
-        if ended or self._reference is not None:
+        if ended:
             return self._step_outcome(ended, reward_dtype)
         # the kernel's count spares reading the flags, which costs more than the zeros; the
-        # autoreset mask stays all False
+        # autoreset mask stays all False; the reference's commands for the next step, of
+        # every env (_update_reference's usual step)
+        if self._ref_call is not None:
+            self._ref_call()
+            self._show(*self._show_args)
         return (self._obs.copy(), self._out[:, core.O_REWARD].astype(reward_dtype),
                 np.zeros(self.num_envs, dtype=np.bool_), np.zeros(self.num_envs, dtype=np.bool_))
 
