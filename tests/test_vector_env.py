@@ -5,6 +5,7 @@ from __future__ import annotations
 import pickle
 
 import gymnasium as gym
+import numba
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
@@ -13,6 +14,7 @@ import uavbuoy_gym
 from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import scenario_dir
 from uavbuoy_gym.envs.vector_env import UAVBuoyVectorEnv
+from uavbuoy_gym.plant_batch import MIN_ROWS
 from uavbuoy_gym.scenario import ConfigError
 from uavbuoy_gym.sea import WAVE_PHASE
 
@@ -41,11 +43,17 @@ def _assert_same_step(r1, r2, k):
 ])
 def test_batched_equals_sync_vector_env_across_autoresets(kwargs, min_ends):
     """Observations, rewards, terminations, truncations and every info array are identical to
-    SyncVectorEnv over the single env with the same seeds, across many autoresets. Eight envs
-    on two threads are two blocks of four rows, wide enough for the widened plant step
-    (uavbuoy_gym.plant_batch), which the single env, one row, does not take."""
-    n = 8
-    native = gym.make_vec(ENV_ID, num_envs=n, **kwargs)
+    SyncVectorEnv over the single env with the same seeds, across many autoresets. Sixteen
+    envs on two threads are two blocks of eight rows, wide enough for the widened plant step
+    (uavbuoy_gym.plant_batch.MIN_ROWS), which the single env, one row, does not take."""
+    n = 16
+    threads = numba.get_num_threads()
+    numba.set_num_threads(min(2, threads))  # the env cuts its blocks by the threads it has
+    try:
+        native = gym.make_vec(ENV_ID, num_envs=n, **kwargs)
+    finally:
+        numba.set_num_threads(threads)
+    assert n // max(native.unwrapped._blocks, 1) >= MIN_ROWS
     sync = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync", **kwargs)
     assert isinstance(native, UAVBuoyVectorEnv)
     o1, i1 = native.reset(seed=10)

@@ -4,7 +4,8 @@
 vector units. Here the elastic cable's RK4 step is taken for a block of envs together: each
 stage evaluates the sea, the buoy terms and the accelerations of every env in loops over the
 env index with no call and no branch inside (the polynomials and selects of
-:mod:`uavbuoy_gym.elementary`), which LLVM vectorises: four envs per AVX2 instruction. The
+:mod:`uavbuoy_gym.elementary`), which LLVM vectorises: four envs per AVX2 instruction, the
+heavy loops eight envs per iteration (:data:`MIN_ROWS`). The
 physics are the same inline functions the single-state step calls
 (:func:`uavbuoy_gym.sea.sea_component`, :func:`uavbuoy_gym.plant.buoy_terms`,
 :func:`uavbuoy_gym.cable.elastic_accelerations`), in the same order of operations, so each env's
@@ -128,9 +129,13 @@ __all__ = [
 #: the most envs one block of the widened step holds: the width of every scratch row
 BLOCK_WIDTH = 64
 _W = BLOCK_WIDTH
-#: blocks narrower than this take the single-state step row by row: below one vector of
-#: envs the widened loops only add their overhead
-MIN_ROWS = 4
+#: blocks narrower than this take the single-state step row by row. LLVM widens the heavy
+#: loops (the sea, the stage rates) eight envs at a time, two AVX2 registers per operation,
+#: and takes a narrower block, or the rest of one, in their scalar remainder: there the
+#: widened loops only add their overhead (configs/train/ppo_direct.yaml, AMD EPYC, warm,
+#: us per control step of 4 / 5 / 6 / 7 envs: 31.9 / 37.6 / 41.2 / 47.7 widened, 8 envs
+#: 34.0; row by row 16.6 for 2 envs and 5.6 more per env)
+MIN_ROWS = 8
 
 # rows of the scratch array: the RK4 state x (10), the stage state, the four stage rates, the
 # rates a stage evaluates, the stage's sea (zeta, v_wx, v_wz, slope, capped height), per-env
