@@ -65,8 +65,8 @@ def test_rows_equal_the_single_state_step_bit_for_bit(cable, substeps, n):
     """Ten physics steps of n rows (one crossing r = l, one inactive) give exactly the states
     and outputs of plant_advance and plant_outputs applied to each row alone, with one RK4
     substep per physics step (the default cable) and with three (a stiffer one). Thirteen
-    rows are one iteration of eight envs (two AVX2 vectors of four) and five rows the loops'
-    scalar remainder takes."""
+    rows are vectors of eight (AVX-512) or four (AVX2) envs and the rows the loops' scalar
+    remainder takes."""
     ws, waves, p = _rows(n, cable=cable)
     p[P_CABLE_NSUB] = substeps
     if cable == "elastic":

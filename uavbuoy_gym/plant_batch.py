@@ -4,8 +4,8 @@
 vector units. Here the elastic cable's RK4 step is taken for a block of envs together: each
 stage evaluates the sea, the buoy terms and the accelerations of every env in loops over the
 env index with no call and no branch inside (the polynomials and selects of
-:mod:`uavbuoy_gym.elementary`), which LLVM vectorises: four envs per AVX2 instruction, the
-heavy loops eight envs per iteration (:data:`MIN_ROWS`). The
+:mod:`uavbuoy_gym.elementary`), which LLVM vectorises: four envs per AVX2 instruction,
+eight per AVX-512 one (:data:`MIN_ROWS`). The
 physics are the same inline functions the single-state step calls
 (:func:`uavbuoy_gym.sea.sea_component`, :func:`uavbuoy_gym.plant.buoy_terms`,
 :func:`uavbuoy_gym.cable.elastic_accelerations`), in the same order of operations, so each env's
@@ -42,7 +42,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import config, njit
+from numba.core.codegen import get_host_cpu_features
 
 from uavbuoy_gym.cable import elastic_accelerations_with_friction, elevation_acceleration
 from uavbuoy_gym.elementary import exp, fmin
@@ -129,13 +130,31 @@ __all__ = [
 #: the most envs one block of the widened step holds: the width of every scratch row
 BLOCK_WIDTH = 64
 _W = BLOCK_WIDTH
+
+
+def _vector_doubles() -> int:
+    """Doubles in one vector register of the code numba compiles on this host (its CPU
+    features, NUMBA_CPU_NAME / NUMBA_CPU_FEATURES / NUMBA_ENABLE_AVX as numba reads them):
+    8 with AVX-512, 4 with AVX, else 2."""
+    if config.CPU_FEATURES is not None:
+        features = config.CPU_FEATURES
+    elif config.CPU_NAME is not None:
+        features = ""  # a named CPU without features: numba compiles for its baseline
+    else:
+        features = get_host_cpu_features()
+    found = set(features.split(","))
+    return 8 if "+avx512f" in found else 4 if "+avx" in found else 2
+
+
 #: blocks narrower than this take the single-state step row by row. LLVM widens the heavy
-#: loops (the sea, the stage rates) eight envs at a time, two AVX2 registers per operation,
-#: and takes a narrower block, or the rest of one, in their scalar remainder: there the
-#: widened loops only add their overhead (configs/train/ppo_direct.yaml, AMD EPYC, warm,
-#: us per control step of 4 / 5 / 6 / 7 envs: 31.9 / 37.6 / 41.2 / 47.7 widened, 8 envs
-#: 34.0; row by row 16.6 for 2 envs and 5.6 more per env)
-MIN_ROWS = 8
+#: loops (the sea, the stage rates) one vector register of envs per iteration, and takes a
+#: narrower block, or the rest of one, in their scalar remainder, where the widened loops
+#: only add their overhead: eight envs with AVX-512, four with AVX2 (and never fewer than
+#: four). AMD EPYC with AVX-512, configs/train/ppo_direct.yaml, warm, us per control step of
+#: 4 / 5 / 6 / 7 envs: 31.9 / 37.6 / 41.2 / 47.7 widened, 27.0 / 32.9 / 38.5 / 44.3 row by row
+#: (8 envs widened: 30.7-34.0); on the AVX2 one (Zen 3), 2 envs widened took 22.9 us against
+#: 20.4 row by row
+MIN_ROWS = max(4, _vector_doubles())
 
 # rows of the scratch array: the RK4 state x (10), the stage state, the four stage rates, the
 # rates a stage evaluates, the stage's sea (zeta, v_wx, v_wz, slope, capped height), per-env
