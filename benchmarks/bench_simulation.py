@@ -132,6 +132,9 @@ def machine_description() -> dict[str, str]:
     import numba
     import numpy
     import scipy
+    from llvmlite.binding import get_host_cpu_name
+
+    from uavbuoy_gym.plant_batch import MIN_ROWS
 
     try:
         usable = str(len(os.sched_getaffinity(0)))
@@ -143,6 +146,10 @@ def machine_description() -> dict[str, str]:
         load = "?"
     return {
         "cpu": _cpu_model(),
+        # what numba compiles for: the widened step's vectors (eight envs with AVX-512, four
+        # with AVX2) set where it pays, and with them every vector-env number
+        "compiled for": f"{numba.config.CPU_NAME or get_host_cpu_name()}, widened blocks from "
+                        f"{MIN_ROWS} envs (plant_batch.MIN_ROWS)",
         "cores": f"{os.cpu_count()} logical, {usable} usable by this process",
         "load average (1, 5, 15 min)": load,
         "platform": platform.platform(),
