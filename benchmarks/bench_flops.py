@@ -22,13 +22,14 @@ libm implementation (range reduction and a minimax polynomial): ``WEIGHTS`` belo
 the divisions count 1 each (one instruction, though a slow one).
 
 The peak is cores x GHz x SIMD doubles x 2 (an FMA is two FLOPs) x FMA ports, from
-``/proc/cpuinfo`` (clock, ``avx512f``/``avx2``/``fma`` flags); the FMA ports per core are an
-assumption (2 on Intel server cores with AVX-512), printed with the result. The single-state
-step ("compiled step alone") is scalar code, so the scalar peak (SIMD width 1) is printed too;
-the vector env steps blocks of envs through uavbuoy_gym.plant_batch, whose stage loops LLVM
-widens to four envs (AVX2). The dynamic count evaluates sin/cos/exp/log10 as the polynomials of
-uavbuoy_gym.elementary, so they appear as basic operations and fused multiply-adds (their
-tables' entries count as they are used).
+``/proc/cpuinfo`` (clock, ``avx512f``/``avx2``/``fma`` flags; AMD Zen 4, LLVM's ``znver4``,
+splits 512-bit FMAs over two 256-bit units, so it counts four doubles); the FMA ports per
+core are an assumption (2 on Intel server cores with AVX-512), printed with the result. The
+single-state step ("compiled step alone") is scalar code, so the scalar peak (SIMD width 1)
+is printed too; the vector env steps blocks of envs through uavbuoy_gym.plant_batch, whose
+stage loops LLVM widens to four envs (AVX2) or eight (AVX-512). The dynamic count evaluates
+sin/cos/exp/log10 as the polynomials of uavbuoy_gym.elementary, so they appear as basic
+operations and fused multiply-adds (their tables' entries count as they are used).
 
     python benchmarks/bench_flops.py [--seconds 2] [--envs 1024] [--threads N]
 """
@@ -49,6 +50,7 @@ import gymnasium as gym
 import numpy as np
 from bench_simulation import machine_description, pure_python
 from bench_vector_env import env_steps_per_s
+from llvmlite.binding import get_host_cpu_name
 from numba import njit
 
 import uavbuoy_gym
@@ -255,6 +257,10 @@ def peak() -> dict[str, float]:
     ghz = max(mhz) / 1000.0 if mhz else float("nan")
     flags = set(re.findall(r"flags\s*:\s*(.*)", text)[0].split()) if "flags" in text else set()
     simd = 8 if "avx512f" in flags else 4 if "avx2" in flags or "avx" in flags else 2
+    if simd == 8 and get_host_cpu_name() == "znver4":
+        # Zen 4 takes a 512-bit FMA on both of its 256-bit units: four doubles per unit and
+        # cycle, as with AVX2
+        simd = 4
     fma = 2 if "fma" in flags else 1  # FLOPs per lane per instruction
     ports = 2  # FMA units per core: assumption
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
