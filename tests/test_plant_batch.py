@@ -187,3 +187,15 @@ def test_stage_loops_compile_to_packed_arithmetic():
         fresh.compile(tuple(typeof(a) for a in args))
         asm = next(iter(fresh.inspect_asm().values()))
         assert asm.count("vsqrtpd") >= sites, kernel.__name__
+
+
+@pytest.mark.parametrize(("features", "doubles"), [
+    ("+avx,+avx2,+fma,-avx512f", 4), ("+avx,+avx2,+avx512f,+fma", 8), ("+sse2,-avx", 2),
+    ("", 2)])
+def test_vector_width_from_the_cpu_features_numba_compiles_for(monkeypatch, features, doubles):
+    """MIN_ROWS follows the widest vector numba compiles for (NUMBA_CPU_FEATURES when set):
+    a block narrower than one vector would run the widened loops in their scalar remainder."""
+    monkeypatch.setattr(plant_batch.config, "CPU_FEATURES", features)
+    assert plant_batch._vector_doubles() == doubles
+    monkeypatch.undo()
+    assert max(4, plant_batch._vector_doubles()) == plant_batch.MIN_ROWS

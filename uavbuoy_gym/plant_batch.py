@@ -43,7 +43,15 @@ import math
 
 import numpy as np
 from numba import config, njit
-from numba.core.codegen import get_host_cpu_features
+
+try:  # numba's own reading of the host's features (NUMBA_ENABLE_AVX applied)
+    from numba.core.codegen import get_host_cpu_features
+except ImportError:  # a numba without it: llvmlite's reading
+
+    def get_host_cpu_features() -> str:
+        from llvmlite import binding
+
+        return binding.get_host_cpu_features().flatten()
 
 from uavbuoy_gym.cable import elastic_accelerations_with_friction, elevation_acceleration
 from uavbuoy_gym.elementary import exp, fmin
