@@ -136,13 +136,12 @@ class ReferencePolicy:
         (configs/train/ppo_residual.yaml), where every call runs from cold caches, the env's
         reference update took 27-32 us through :meth:`commands` and the dispatch of
         :func:`~uavbuoy_gym.envs.core.show_reference`."""
-        obs = observation
-        if (self.rows is None or obs.ndim != 2 or obs.dtype != np.float64
-                or not obs.flags.c_contiguous or state.dtype != np.float64
+        if (self.rows is None or observation.ndim != 2 or observation.dtype != np.float64
+                or not observation.flags.c_contiguous or state.dtype != np.float64
                 or not state.flags.c_contiguous):
             return commands_call(self, observation, state)
-        out = np.zeros((obs.shape[0], 8))
-        args = (obs, self._scales, self._columns, self._packed, state, out)
+        out = np.zeros((observation.shape[0], 8))
+        args = (observation, self._scales, self._columns, self._packed, state, out)
         rows = bind(self.rows, args)
 
         def call() -> None:

@@ -72,7 +72,7 @@ def time_parts(config: str, n_envs: int, rounds: int, steps: int) -> dict[str, l
         adapter.step_wait()
 
     parts: dict[str, Callable[[], None]] = {"kernel": kernel}
-    if venv._ref_call is not None:
+    if venv._ref_update is not None:
         parts["reference"] = lambda: venv._update_reference(venv._all)
     parts["step_arrays"] = lambda: venv.step_arrays(actions, np.float32)
     parts["step_wait"] = step_wait

@@ -57,30 +57,27 @@ class EnvModel:
         self.random_speed_range = self._random_speed_range()
         # the initial pitch and thrust of every episode, whatever it draws: once here
         self._pitch_thrust = self.scenario.initial_pitch_and_thrust()
-        # a regular sea whose episodes draw only their phases: every episode's packed sea is
-        # this one with another phase column (restart_row)
-        packed = None if self.scenario.irregular else self.scenario.packed_sea()
+        # the sea whose packed form every episode's is but for its phase column (restart_row):
+        # a regular sea's own; an equal-energy irregular sea draws nothing but its phases
+        # either (spectra.synthesize), so any realisation's (its 32 WaveComponent and Sea
+        # validations took about 130 of a restart's 170 us); one that draws its frequencies
+        # has none
+        if not self.scenario.irregular:
+            phased = self.scenario
+        elif cfg.random_phases and self.scenario.sea.discretisation == "equal_energy":
+            phased = self.scenario.realize(np.random.default_rng(0))
+        else:
+            phased = None
+        packed = None if phased is None else phased.packed_sea()
         if packed is not None:
             packed.flags.writeable = False
         self._phased_sea: np.ndarray | None = None
         if cfg.random_phases and packed is not None and self.scenario.n_components:
             self._phased_sea = packed
-        # the scenario's start vector and setpoint arrays (core.start_row): every episode
-        # whose sea differs from the scenario's in its phases only, or not at all, starts from
-        # them, the phases not changing the Stokes drift the setpoint removes (an irregular
-        # sea is realised per episode, never the scenario's own)
-        self._start = None if packed is None else self.start_vector(self.scenario, packed)
-        # an equal-energy irregular sea draws nothing but its phases either (spectra.synthesize):
-        # any realisation's packed sea, with the drawn phases in its column, is the episode's,
-        # and so is its start vector. Its 32 WaveComponent and Sea validations took about
-        # 130 of a restart's 170 us
-        sea = self.scenario.sea
-        if (cfg.random_phases and self.scenario.irregular and self.scenario.n_components
-                and sea.discretisation == "equal_energy"):
-            realized = self.scenario.realize(np.random.default_rng(0))
-            self._phased_sea = realized.packed_sea()
-            self._phased_sea.flags.writeable = False
-            self._start = self.start_vector(realized, self._phased_sea)
+        # its start vector and the scenario's setpoint arrays (core.start_row): every episode
+        # whose sea differs from it in its phases only, or not at all, starts from them, the
+        # phases not changing the Stokes drift the setpoint removes
+        self._start = None if packed is None else self.start_vector(phased, packed)
         self._setpoint_arrays = self._profile_arrays(self.scenario.setpoint)
 
     def _random_speed_range(self) -> tuple[float, float]:

@@ -6,7 +6,8 @@ an entry point of group :data:`REFERENCE_POLICY_GROUP` whose ``for_env(env)`` bu
 env and which has ``initial_state(n)`` (controller states of ``n`` fresh episodes, float64) and
 ``commands(obs, state)`` (thrust in N and pitch in rad, ``(batch, 2)``, of a batch of
 observations; updates ``state``). It may also have ``bind_commands(obs, state)``, the same as
-a call without arguments (see :func:`bind_reference`).
+a call without arguments (see :func:`bind_reference`). An env asks through
+:func:`bind_update`.
 """
 
 from __future__ import annotations
@@ -17,9 +18,11 @@ from typing import Any
 
 import numpy as np
 
+from uavbuoy_gym.envs.core import bind, show_reference
 from uavbuoy_gym.scenario import ConfigError
 
-__all__ = ["REFERENCE_POLICY_GROUP", "bind_reference", "commands_call", "load_reference_policy"]
+__all__ = ["REFERENCE_POLICY_GROUP", "bind_reference", "bind_update", "commands_call",
+           "load_reference_policy"]
 
 REFERENCE_POLICY_GROUP = "uavbuoy_gym.reference_policies"
 
@@ -57,3 +60,22 @@ def commands_call(reference: Any, obs: np.ndarray, state: np.ndarray
         cmd[:] = reference.commands(obs, state)
 
     return call, cmd
+
+
+def bind_update(reference: Any, ws: np.ndarray, obs: np.ndarray, state: np.ndarray,
+                rows: np.ndarray, cfg: np.ndarray, entries: tuple[int, int]
+                ) -> Callable[[], None]:
+    """An env's reference update of the envs ``rows`` as one call without arguments:
+    ``reference``'s commands of the observations ``obs`` (:func:`bind_reference`), then
+    :func:`uavbuoy_gym.envs.core.show_reference` of them into the workspace ``ws`` and the
+    observation ``entries``, bound to these arrays' types with its arguments made once. The
+    arrays are read as they are at each call (the env changes them in place)."""
+    commands, cmd = bind_reference(reference, obs, state)
+    args = (ws, obs, cmd, rows, cfg, *entries)
+    show = bind(show_reference, args)
+
+    def update() -> None:
+        commands()
+        show(*args)
+
+    return update

@@ -12,7 +12,7 @@ from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import make_config
 from uavbuoy_gym.envs.core import INFO_KEYS, O_REASON, O_REWARD, O_TERMINATED, O_TRUNCATED
 from uavbuoy_gym.envs.model import EnvModel
-from uavbuoy_gym.envs.reference import bind_reference, load_reference_policy
+from uavbuoy_gym.envs.reference import bind_update, load_reference_policy
 from uavbuoy_gym.layout import (
     N_OUTPUTS,
     N_STATE,
@@ -141,7 +141,7 @@ class UAVBuoyEnv(core.BoundKernel, gym.Env):
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
     _BOUND = ("_buf_view", "_out", "_act", "_obs", "_ws", "_waves", "_obs_row", "_kernel",
-              "_ref_call", "_show", "_show_args")
+              "_ref_update")
 
     def __init__(self, config: str | None = None, render_mode: str | None = None,
                  **kwargs: Any) -> None:
@@ -160,7 +160,6 @@ class UAVBuoyEnv(core.BoundKernel, gym.Env):
         self._buf = array("d", bytes(8 * core.packed_size(self._cfg_vec, 1,
                                                           self.scenario.n_components)))
         self._mask = np.ones(1, dtype=np.bool_)
-        self._bind()
         self._reference = None
         if self.residual:
             # the reference's state is the env's, as the vector env keeps its envs' states
@@ -168,7 +167,7 @@ class UAVBuoyEnv(core.BoundKernel, gym.Env):
             self._ref_state = self._reference.initial_state(1)
             self._reference_entries = (self.observation_index["ref_action_0"],
                                        self.observation_index["ref_action_1"])
-            self._bind_reference()
+        self._bind()
         self._renderer = None
         self._needs_reset = True
         # whether a step that does not end the episode takes the usual path: no reference
@@ -200,8 +199,7 @@ class UAVBuoyEnv(core.BoundKernel, gym.Env):
 
     def _update_reference(self) -> None:
         """Reference command for the next step, shown to the agent in the observation."""
-        self._ref_call()
-        self._show(*self._show_args)
+        self._ref_update()
         self._last_obs = self._obs[0].copy()
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -323,14 +321,7 @@ class UAVBuoyEnv(core.BoundKernel, gym.Env):
          self._waves) = core.packed_views(self._buf, self._cfg_vec, 1)
         self._obs_row = self._obs[0]
         self._kernel = core.bind(core.step_packed, (self._buf_view, self._cfg_vec))
-        self._ref_call = self._show = self._show_args = None
-        if getattr(self, "_reference", None) is not None:  # unpickled (not yet in __init__)
-            self._bind_reference()
-
-    def _bind_reference(self) -> None:
-        # the reference update as two calls of bound code with their arguments made once:
-        # the policy's commands (bind_commands, where it has it) and core.show_reference
-        self._ref_call, cmd = bind_reference(self._reference, self._obs, self._ref_state)
-        self._show_args = (self._ws, self._obs, cmd, _ROW0, self._cfg_vec,
-                           *self._reference_entries)
-        self._show = core.bind(core.show_reference, self._show_args)
+        # the reference update, bound to these arrays (reference.bind_update)
+        self._ref_update = None if self._reference is None else bind_update(
+            self._reference, self._ws, self._obs, self._ref_state, _ROW0, self._cfg_vec,
+            self._reference_entries)

@@ -21,7 +21,7 @@ from gymnasium.vector.utils import batch_space
 from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import make_config
 from uavbuoy_gym.envs.model import EnvModel
-from uavbuoy_gym.envs.reference import bind_reference, load_reference_policy
+from uavbuoy_gym.envs.reference import bind_update, load_reference_policy
 from uavbuoy_gym.plant_batch import scratch_size
 from uavbuoy_gym.scenario import ConfigError
 
@@ -51,7 +51,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012
     _BOUND = ("_out", "_act", "_obs", "_ws", "_waves", "_mask", "outputs", "_step_all",
-              "_kernel", "_ref_call", "_show", "_show_args")
+              "_kernel", "_ref_update")
 
     def __init__(self, num_envs: int, config: str | None = None, render_mode: str | None = None,
                  threads: bool | None = None, max_episode_steps: int | None = None,
@@ -101,7 +101,6 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         # their own)
         self._scratch = np.zeros(0 if self._blocks else
                                  scratch_size(self.scenario.n_components))
-        self._bind()
         self._reference = None
         self._ref_state = None
         if model.residual:
@@ -110,7 +109,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
             self._every_row = np.arange(num_envs)
             self._reference_entries = (self.observation_index["ref_action_0"],
                                        self.observation_index["ref_action_1"])
-            self._bind_reference()
+        self._bind()
 
     def _bind(self) -> None:
         # what is made again when unpickled (_BOUND: pickle would copy a view): the arrays as
@@ -130,18 +129,11 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         self._kernel = core.bind(
             core.step_rows_packed_parallel if self._blocks else core.step_rows_packed,
             self._step_all)
-        self._ref_call = self._show = self._show_args = None
-        if getattr(self, "_reference", None) is not None:  # unpickled (not yet in __init__)
-            self._bind_reference()
-
-    def _bind_reference(self) -> None:
-        # the usual step's reference update of every env as two calls of bound code with
-        # their arguments made once: the policy's commands (bind_reference) and
-        # core.show_reference
-        self._ref_call, cmd = bind_reference(self._reference, self._obs, self._ref_state)
-        self._show_args = (self._ws, self._obs, cmd, self._every_row, self._cfg_vec,
-                           *self._reference_entries)
-        self._show = core.bind(core.show_reference, self._show_args)
+        # the usual step's reference update of every env, bound to these arrays
+        # (reference.bind_update)
+        self._ref_update = None if self._reference is None else bind_update(
+            self._reference, self._ws, self._obs, self._ref_state, self._every_row,
+            self._cfg_vec, self._reference_entries)
 
     @property
     def unwrapped(self) -> UAVBuoyVectorEnv:
@@ -171,8 +163,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         """Reference commands of the envs in ``rows`` for their next step, shown in the
         observation (an env whose episode just ended keeps its last ones, as the single env)."""
         if rows.all():  # the usual step: the whole arrays, not copies of rows
-            self._ref_call()
-            self._show(*self._show_args)
+            self._ref_update()
             return
         idx = np.flatnonzero(rows)
         if len(idx) == 0:
@@ -236,9 +227,8 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         # the kernel's count spares reading the flags, which costs more than the zeros; the
         # autoreset mask stays all False; the reference's commands for the next step, of
         # every env (_update_reference's usual step)
-        if self._ref_call is not None:
-            self._ref_call()
-            self._show(*self._show_args)
+        if self._ref_update is not None:
+            self._ref_update()
         return (self._obs.copy(), self._out[:, core.O_REWARD].astype(reward_dtype),
                 np.zeros(self.num_envs, dtype=np.bool_), np.zeros(self.num_envs, dtype=np.bool_))
 
