@@ -152,8 +152,8 @@ def dynamic_count() -> tuple[collections.Counter[str], int]:
         try:
             COUNTS.clear()
             plant.plant_advance(so, po, wo, CountingFloat(cur), CountingFloat(30.0),
-                                CountingFloat(0.0), yo)
-            plant.plant_outputs(so, po, wo, CountingFloat(cur), yo)
+                                CountingFloat(0.0), yo, True)
+            plant.plant_outputs(so, po, wo, CountingFloat(cur), yo, True)
         finally:
             for m in modules:
                 m.math = math
@@ -165,8 +165,8 @@ def dynamic_count() -> tuple[collections.Counter[str], int]:
 @njit
 def _physics_steps(n, s, p, waves, cur, y):
     for _ in range(n):
-        plant.plant_advance(s, p, waves, cur, 30.0, 0.0, y)
-        plant.plant_outputs(s, p, waves, cur, y)
+        plant.plant_advance(s, p, waves, cur, 30.0, 0.0, y, True)
+        plant.plant_outputs(s, p, waves, cur, y, True)
 
 
 _IR_OPS = ("fadd", "fsub", "fmul", "fdiv", "fneg")

@@ -263,10 +263,10 @@ def _open_loop(p: PlantParams, s: np.ndarray, seconds: float, u1: float = 0.0):
     y = np.zeros(N_OUTPUTS)
     states, outs = [], []
     for _ in range(round(seconds / p.options.dt)):
-        plant_outputs(s, packed, NO_WAVES, 0.0, y)
+        plant_outputs(s, packed, NO_WAVES, 0.0, y, True)
         states.append(s.copy())
         outs.append(y.copy())
-        plant_advance(s, packed, NO_WAVES, 0.0, u1, 0.0, y)
+        plant_advance(s, packed, NO_WAVES, 0.0, u1, 0.0, y, True)
     return np.array(states), np.array(outs)
 
 

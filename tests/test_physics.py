@@ -425,11 +425,11 @@ def _open_loop(sc, dt, integrator, duration=1.0, u1c=21.0, record=False):
     y = np.zeros(N_OUTPUTS)
     rows = []
     for _ in range(round(duration / dt)):
-        plant_outputs(s, v, waves, 0.0, y)
+        plant_outputs(s, v, waves, 0.0, y, True)
         if record:
             rows.append((y[Y_VIM], s[S_XBD] - y[Y_VWX], y[Y_U1], y[Y_ZETA] - s[S_ZB],
                          y[Y_AWT], y[Y_TENSION], y[Y_AXIAL]))
-        plant_advance(s, v, waves, 0.0, u1c, 0.0, y)
+        plant_advance(s, v, waves, 0.0, u1c, 0.0, y, True)
     if p.options.cable == "elastic":
         return s[ELASTIC_MECH].copy(), np.array(rows)
     return s[:N_MECH].copy(), np.array(rows)

@@ -73,7 +73,7 @@ def test_rows_equal_the_single_state_step_bit_for_bit(cable, substeps, n):
         _cross_cable(ws, p, 2)
     y0 = ws[:, W_Y:W_Y + N_OUTPUTS]
     for b in range(n):  # outputs consistent with the edited states
-        plant_outputs(ws[b, W_S:W_S + N_STATE], p, waves[b], ws[b, W_CUR], y0[b])
+        plant_outputs(ws[b, W_S:W_S + N_STATE], p, waves[b], ws[b, W_CUR], y0[b], True)
     start = ws.copy()
     active = np.ones(n, dtype=np.bool_)
     active[5] = False
@@ -92,8 +92,8 @@ def test_rows_equal_the_single_state_step_bit_for_bit(cable, substeps, n):
         for b in range(n):
             if active[b]:
                 s, y = ref[b, W_S:W_S + N_STATE], ref[b, W_Y:W_Y + N_OUTPUTS]
-                plant_advance(s, p, waves[b], cur[b], u1c[b], u2c[b], y)
-                plant_outputs(s, p, waves[b], cur[b], y)
+                plant_advance(s, p, waves[b], cur[b], u1c[b], u2c[b], y, True)
+                plant_outputs(s, p, waves[b], cur[b], y, True)
         r0 = math.hypot(before[S_XU] - before[S_XB], before[S_ZU] - before[S_ZB])
         after = ref[2, W_S:W_S + N_STATE]
         r1 = math.hypot(after[S_XU] - after[S_XB], after[S_ZU] - after[S_ZB])
@@ -115,7 +115,7 @@ def test_angles_left_to_the_end_are_the_ones_every_substep_takes(cable, n):
         _cross_cable(ws, p, 0)
     y0 = ws[:, W_Y:W_Y + N_OUTPUTS]
     for b in range(n):
-        plant_outputs(ws[b, W_S:W_S + N_STATE], p, waves[b], ws[b, W_CUR], y0[b])
+        plant_outputs(ws[b, W_S:W_S + N_STATE], p, waves[b], ws[b, W_CUR], y0[b], True)
     ref = ws.copy()
     active = np.ones(n, dtype=np.bool_)
     u1c, u2c = np.full(n, 38.0), np.full(n, 0.02)

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 from uavbuoy_gym.cable import (
     elastic_accelerations,
@@ -107,6 +107,21 @@ __all__ = [
 ]
 
 
+# plant_outputs and plant_advance are compiled for these types only: a state vector and
+# output vector of their own (contiguous) or rows of a 2-D workspace ('A' layout), and
+# ``angles`` as a run-time flag. Left to numba, every constant flag a caller passes (and a
+# default left out) is a literal type of its own, and each of them and each layout another
+# copy of the whole inlined step: ten of them in the test suite, 20-60 s each to compile
+# from a cold cache.
+_F = types.float64
+_VEC = types.float64[::1]
+_SEA = types.float64[:, ::1]
+_STATE_LAYOUTS = (types.float64[::1], types.float64[:])
+_OUTPUTS_SIGNATURES = [types.void(v, _VEC, _SEA, _F, v, types.boolean) for v in _STATE_LAYOUTS]
+_ADVANCE_SIGNATURES = [types.void(v, _VEC, _SEA, _F, _F, _F, v, types.boolean)
+                       for v in _STATE_LAYOUTS]
+
+
 @njit(cache=True, inline="always")
 def buoy_terms(zeta: float, slope: float, zb: float, y1: float, y2: float, first: bool,
                p: np.ndarray) -> tuple[float, float, float, float, float, float]:
@@ -150,73 +165,6 @@ def derivatives(
     xdd, zdd, add, thdd = accelerations(al, xbd, zbd, ald, th, u1, u2, sb, cb, v_im, awt,
                                         vwx, vwz, p, wind_speed(t, p))
     return xdd, zdd, add, thdd, u1, u2, v_im, awt, zeta, vwx, vwz, slope, sb
-
-
-@njit(cache=True, error_model="numpy")
-def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
-                  y: np.ndarray, angles: bool = True) -> None:
-    """Fill ``y`` (layout ``Y_*``) with the algebraic outputs at the state ``s``.
-
-    ``angles=False`` leaves the tangent of the wave slope in ``y[Y_THW]`` and the sine of
-    the buoy pitch in ``y[Y_THB]``, and the surface elevation under the UAV ``y[Y_ZETA_U]``
-    as it was, for a loop of substeps that needs them only at its end
-    (:func:`finish_substeps`): their atan and asin were a few per cent of a step, the
-    elevation's sine per wave component more (the env's constraint check takes it between,
-    only where a crest could reach the UAV)."""
-    if p[P_CABLE_ELASTIC] > 0.5:
-        _elastic_outputs(s, p, waves, current, y, angles)
-        return
-    dt = p[P_DT]
-    k = s[S_K]
-    t = k * dt
-    al = s[S_AL]
-    xdd, zdd, add, thdd, u1, u2, v_im, awt, zeta, vwx, vwz, slope, sb = derivatives(
-        s[S_XB], s[S_ZB], al, s[S_XBD], s[S_ZBD], s[S_ALD], s[S_TH],
-        s[S_Y1], s[S_Y2], t, k == 0.0, p, waves, current,
-    )
-    sa, ca = sincos(al)
-    xu = s[S_XB] + p[P_L] * ca
-    zu = s[S_ZB] + p[P_L] * sa
-    # backward differences in the model's form u/T - m (spec 1, Discrete Derivative)
-    xud = xu / dt - s[S_M1X]
-    zud = zu / dt - s[S_M1Z]
-    if p[P_TENSION_FD] > 0.5:
-        # Step(2T) gate: the doubly differenced acceleration is zero for the first two steps
-        radial = (xud / dt - s[S_M2X]) * ca + (zud / dt - s[S_M2Z]) * sa if k >= 2.0 else 0.0
-    else:
-        ald = s[S_ALD]
-        radial = xdd * ca + zdd * sa - p[P_L] * ald * ald
-    y[Y_XBDD] = xdd
-    y[Y_ZBDD] = zdd
-    y[Y_ALDD] = add
-    y[Y_THDD] = thdd
-    y[Y_U1] = u1
-    y[Y_U2] = u2
-    y[Y_VIM] = v_im
-    y[Y_AWT] = awt
-    y[Y_ZETA] = zeta
-    y[Y_VWX] = vwx
-    y[Y_VWZ] = vwz
-    y[Y_THW] = math.atan(slope) if angles else slope
-    y[Y_THB] = math.asin(sb) if angles else sb
-    drag_radial = 0.0
-    if p[P_WIND_ON] > 0.5:
-        fx, fz = uav_drag(al, s[S_XBD], s[S_ZBD], s[S_ALD], wind_speed(t, p), p)
-        drag_radial = fx * ca + fz * sa
-    y[Y_TENSION] = tension_radial(u1, al, s[S_TH], radial, p, drag_radial)
-    y[Y_XUD] = xud
-    y[Y_ZUD] = zud
-    y[Y_XU] = xu
-    y[Y_ZU] = zu
-    if angles:
-        y[Y_ZETA_U] = surface_elevation(waves, xu, t, p[P_H])
-    y[Y_TIME] = t
-    ald = s[S_ALD]
-    y[Y_XUDD] = xdd - p[P_L] * (sa * add + ca * ald * ald)
-    y[Y_ZUDD] = zdd + p[P_L] * (ca * add - sa * ald * ald)
-    y[Y_DIST] = p[P_L]
-    y[Y_DISTD] = 0.0
-    y[Y_AXIAL] = y[Y_TENSION]
 
 
 @njit(cache=True, inline="always")
@@ -279,6 +227,74 @@ def _elastic_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: f
     y[Y_ZUDD] = zudd
     y[Y_DIST] = r
     y[Y_DISTD] = rd
+
+
+@njit(_OUTPUTS_SIGNATURES, cache=True, error_model="numpy")
+def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
+                  y: np.ndarray, angles: bool) -> None:
+    """Fill ``y`` (layout ``Y_*``) with the algebraic outputs at the state ``s``.
+
+    ``angles=True`` fills every output, as each physics step of a trace needs them.
+    ``angles=False`` leaves the tangent of the wave slope in ``y[Y_THW]`` and the sine of
+    the buoy pitch in ``y[Y_THB]``, and the surface elevation under the UAV ``y[Y_ZETA_U]``
+    as it was, for a loop of substeps that needs them only at its end
+    (:func:`finish_substeps`): their atan and asin were a few per cent of a step, the
+    elevation's sine per wave component more (the env's constraint check takes it between,
+    only where a crest could reach the UAV)."""
+    if p[P_CABLE_ELASTIC] > 0.5:
+        _elastic_outputs(s, p, waves, current, y, angles)
+        return
+    dt = p[P_DT]
+    k = s[S_K]
+    t = k * dt
+    al = s[S_AL]
+    xdd, zdd, add, thdd, u1, u2, v_im, awt, zeta, vwx, vwz, slope, sb = derivatives(
+        s[S_XB], s[S_ZB], al, s[S_XBD], s[S_ZBD], s[S_ALD], s[S_TH],
+        s[S_Y1], s[S_Y2], t, k == 0.0, p, waves, current,
+    )
+    sa, ca = sincos(al)
+    xu = s[S_XB] + p[P_L] * ca
+    zu = s[S_ZB] + p[P_L] * sa
+    # backward differences in the model's form u/T - m (spec 1, Discrete Derivative)
+    xud = xu / dt - s[S_M1X]
+    zud = zu / dt - s[S_M1Z]
+    if p[P_TENSION_FD] > 0.5:
+        # Step(2T) gate: the doubly differenced acceleration is zero for the first two steps
+        radial = (xud / dt - s[S_M2X]) * ca + (zud / dt - s[S_M2Z]) * sa if k >= 2.0 else 0.0
+    else:
+        ald = s[S_ALD]
+        radial = xdd * ca + zdd * sa - p[P_L] * ald * ald
+    y[Y_XBDD] = xdd
+    y[Y_ZBDD] = zdd
+    y[Y_ALDD] = add
+    y[Y_THDD] = thdd
+    y[Y_U1] = u1
+    y[Y_U2] = u2
+    y[Y_VIM] = v_im
+    y[Y_AWT] = awt
+    y[Y_ZETA] = zeta
+    y[Y_VWX] = vwx
+    y[Y_VWZ] = vwz
+    y[Y_THW] = math.atan(slope) if angles else slope
+    y[Y_THB] = math.asin(sb) if angles else sb
+    drag_radial = 0.0
+    if p[P_WIND_ON] > 0.5:
+        fx, fz = uav_drag(al, s[S_XBD], s[S_ZBD], s[S_ALD], wind_speed(t, p), p)
+        drag_radial = fx * ca + fz * sa
+    y[Y_TENSION] = tension_radial(u1, al, s[S_TH], radial, p, drag_radial)
+    y[Y_XUD] = xud
+    y[Y_ZUD] = zud
+    y[Y_XU] = xu
+    y[Y_ZU] = zu
+    if angles:
+        y[Y_ZETA_U] = surface_elevation(waves, xu, t, p[P_H])
+    y[Y_TIME] = t
+    ald = s[S_ALD]
+    y[Y_XUDD] = xdd - p[P_L] * (sa * add + ca * ald * ald)
+    y[Y_ZUDD] = zdd + p[P_L] * (ca * add - sa * ald * ald)
+    y[Y_DIST] = p[P_L]
+    y[Y_DISTD] = 0.0
+    y[Y_AXIAL] = y[Y_TENSION]
 
 
 @njit(cache=True, inline="always")
@@ -420,12 +436,29 @@ def finish_substeps(s: np.ndarray, p: np.ndarray, waves: np.ndarray, y: np.ndarr
 
 
 @njit(cache=True, error_model="numpy")
+def _finish_step(s: np.ndarray, p: np.ndarray, u1c: float, u2c: float,
+                 y: np.ndarray) -> None:
+    # rotor lag, backward-difference memories and the step counter, whatever the cable
+    dt = p[P_DT]
+    a = p[P_MOTOR_A]
+    y1, y2 = s[S_Y1], s[S_Y2]
+    s[S_Y1] = a * y1 + (1.0 - a) * u1c
+    s[S_Y2] = a * y2 + (1.0 - a) * u2c
+    s[S_M1X] = y[Y_XU] / dt
+    s[S_M1Z] = y[Y_ZU] / dt
+    s[S_M2X] = y[Y_XUD] / dt
+    s[S_M2Z] = y[Y_ZUD] / dt
+    s[S_K] = s[S_K] + 1.0
+
+
+@njit(_ADVANCE_SIGNATURES, cache=True, error_model="numpy")
 def plant_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
-                  u1c: float, u2c: float, y: np.ndarray, angles: bool = True) -> None:
+                  u1c: float, u2c: float, y: np.ndarray, angles: bool) -> None:
     """Advance ``s`` in place from step k to k+1 under the commands ``u1c`` (N), ``u2c`` (N m).
 
-    ``angles=False``: the elastic cable's elevation alpha is not updated (its rate is), for
-    a loop of substeps that reads it only at its end (:func:`finish_substeps`).
+    ``angles=True`` updates the whole state. ``angles=False``: the elastic cable's elevation
+    alpha is not updated (its rate is), for a loop of substeps that reads it only at its end
+    (:func:`finish_substeps`).
 
     ``y`` must hold :func:`plant_outputs` of ``s``: its accelerations are the first stage. The
     rotor lag is solved exactly for a command held over the step,
@@ -485,21 +518,6 @@ def plant_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
         s[S_OM] = om + dt * k1[3]
     _finish_step(s, p, u1c, u2c, y)
 
-
-@njit(cache=True, error_model="numpy")
-def _finish_step(s: np.ndarray, p: np.ndarray, u1c: float, u2c: float,
-                 y: np.ndarray) -> None:
-    # rotor lag, backward-difference memories and the step counter, whatever the cable
-    dt = p[P_DT]
-    a = p[P_MOTOR_A]
-    y1, y2 = s[S_Y1], s[S_Y2]
-    s[S_Y1] = a * y1 + (1.0 - a) * u1c
-    s[S_Y2] = a * y2 + (1.0 - a) * u2c
-    s[S_M1X] = y[Y_XU] / dt
-    s[S_M1Z] = y[Y_ZU] / dt
-    s[S_M2X] = y[Y_XUD] / dt
-    s[S_M2Z] = y[Y_ZUD] / dt
-    s[S_K] = s[S_K] + 1.0
 
 
 def initial_lag_output(p: PlantParams, thrust: float) -> float:

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import config, njit
+from numba import config, njit, types
 
 try:  # numba's own reading of the host's features (NUMBA_ENABLE_AVX applied)
     from numba.core.codegen import get_host_cpu_features
@@ -467,34 +467,29 @@ def _refined(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float, 
     return refined_substep(x, k1, tau, h, u1c, u2c, y1, y2, t0, p, waves, current)
 
 
-@njit(cache=True, error_model="numpy")
+# advance_rows and outputs_rows are compiled for these types only (``angles`` a run-time
+# flag), as plant.plant_advance is: the rows are a 2-D workspace's column slices, and a
+# constant flag or a contiguous block would each be another copy of the widened step
+_ROWS = types.float64[:, :]
+_VEC = types.float64[::1]
+_SEAS = types.float64[:, :, ::1]
+_FLAGS = types.boolean[::1]
+
+
+@njit(types.void(_ROWS, _ROWS, _VEC, _SEAS, _VEC, _VEC, _VEC, _FLAGS, _VEC, types.boolean),
+      cache=True, error_model="numpy")
 def advance_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
                  current: np.ndarray, u1c: np.ndarray, u2c: np.ndarray, active: np.ndarray,
                  scratch: np.ndarray, angles: bool) -> None:
     """:func:`uavbuoy_gym.plant.plant_advance` of every active env under the commands
     ``u1c`` (N), ``u2c`` (N m); ``Y`` holds their outputs at the current state. ``angles``
-    as there, but required: a default left out would be another specialisation of the
-    widened step, minutes of compiling from a cold cache."""
+    as there."""
     if widens(p, S.shape[0]):
         _elastic_rows(S, Y, p, waves, current, u1c, u2c, active, scratch, angles)
         return
     for b in range(S.shape[0]):
         if active[b]:
             plant_advance(S[b], p, waves[b], current[b], u1c[b], u2c[b], Y[b], angles)
-
-
-@njit(cache=True, error_model="numpy")
-def outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
-                 current: np.ndarray, active: np.ndarray, scratch: np.ndarray,
-                 angles: bool) -> None:
-    """:func:`uavbuoy_gym.plant.plant_outputs` of every active env (``angles`` as in
-    :func:`advance_rows`)."""
-    if widens(p, S.shape[0]):
-        _elastic_outputs_rows(S, Y, p, waves.shape[1], current, active, scratch, angles)
-        return
-    for b in range(S.shape[0]):
-        if active[b]:
-            plant_outputs(S[b], p, waves[b], current[b], Y[b], angles)
 
 
 @njit(cache=True, error_model="numpy")
@@ -580,3 +575,18 @@ def _elastic_outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, n_compone
             y[Y_THB] = math.asin(y[Y_THB])
         else:
             y[Y_ZETA_U] = zeta  # left as it was, as plant_outputs leaves it
+
+
+@njit(types.void(_ROWS, _ROWS, _VEC, _SEAS, _VEC, _FLAGS, _VEC, types.boolean), cache=True,
+      error_model="numpy")
+def outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
+                 current: np.ndarray, active: np.ndarray, scratch: np.ndarray,
+                 angles: bool) -> None:
+    """:func:`uavbuoy_gym.plant.plant_outputs` of every active env (``angles`` as in
+    :func:`advance_rows`)."""
+    if widens(p, S.shape[0]):
+        _elastic_outputs_rows(S, Y, p, waves.shape[1], current, active, scratch, angles)
+        return
+    for b in range(S.shape[0]):
+        if active[b]:
+            plant_outputs(S[b], p, waves[b], current[b], Y[b], angles)

@@ -71,7 +71,7 @@ def _run(law, gains, cstate, s, p, waves, current, sp, sp_offset, sp_tau, zu_ref
     out = np.zeros(N_LAW_OUT)
     ps = np.zeros(N_PITCH_STATE)
     for k in range(n_steps + 1):
-        plant_outputs(s, p, waves, current, y)
+        plant_outputs(s, p, waves, current, y, True)
         t = y[Y_TIME]
         v_bar = setpoint_value(t, sp, sp_offset, sp_tau)
         measure(s, y, p, current, v_bar, setpoint_rate(t, sp, sp_tau), zu_ref, m)
@@ -84,7 +84,7 @@ def _run(law, gains, cstate, s, p, waves, current, sp, sp_offset, sp_tau, zu_ref
         row[LOG_U2C] = u2c
         row[LOG_VBAR] = v_bar
         if k < n_steps:
-            plant_advance(s, p, waves, current, out[0], u2c, y)
+            plant_advance(s, p, waves, current, out[0], u2c, y, True)
 
 
 @dataclass(frozen=True)

@@ -434,7 +434,8 @@ def reset_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, obs: np.ndarr
         acc[A_MIN_T] = np.inf
         acc[A_MAX_T] = -np.inf
         acc[A_MIN_IMM] = np.inf
-        plant_outputs(row[W_S:W_S + N_STATE], p, waves[b], row[W_CUR], row[W_Y:W_Y + N_OUTPUTS])
+        plant_outputs(row[W_S:W_S + N_STATE], p, waves[b], row[W_CUR], row[W_Y:W_Y + N_OUTPUTS],
+                      True)
         _accumulate(row, cfg, p)
         _observe(row, cfg, waves[b], obs[b])
         out[b, :] = 0.0
