@@ -112,7 +112,8 @@ __all__ = [
 # ``angles`` as a run-time flag. Left to numba, every constant flag a caller passes (and a
 # default left out) is a literal type of its own, and each of them and each layout another
 # copy of the whole inlined step: ten of them in the test suite, 20-60 s each to compile
-# from a cold cache.
+# from a cold cache. With signatures they compile where they are defined, so they come after
+# every function they call.
 _F = types.float64
 _VEC = types.float64[::1]
 _SEA = types.float64[:, ::1]

@@ -469,7 +469,8 @@ def _refined(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float, 
 
 # advance_rows and outputs_rows are compiled for these types only (``angles`` a run-time
 # flag), as plant.plant_advance is: the rows are a 2-D workspace's column slices, and a
-# constant flag or a contiguous block would each be another copy of the widened step
+# constant flag or a contiguous block would each be another copy of the widened step. They
+# compile where they are defined: outputs_rows is last, after _elastic_outputs_rows.
 _ROWS = types.float64[:, :]
 _VEC = types.float64[::1]
 _SEAS = types.float64[:, :, ::1]
