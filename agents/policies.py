@@ -11,6 +11,7 @@ and resets its controller state where ``episode_start`` is set, so
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from typing import Any, ClassVar
 
@@ -142,12 +143,7 @@ class ReferencePolicy:
             return commands_call(self, observation, state)
         out = np.zeros((observation.shape[0], 8))
         args = (observation, self._scales, self._columns, self._packed, state, out)
-        rows = bind(self.rows, args)
-
-        def call() -> None:
-            rows(*args)
-
-        return call, out[:, :2]
+        return functools.partial(bind(self.rows, args), *args), out[:, :2]
 
     def command(self, observation: np.ndarray) -> tuple[float, float]:
         """One env's command from its observation, with the internally kept state."""

@@ -117,7 +117,7 @@ __all__ = [
 _F = types.float64
 _VEC = types.float64[::1]
 _SEA = types.float64[:, ::1]
-_STATE_LAYOUTS = (types.float64[::1], types.float64[:])
+_STATE_LAYOUTS = (_VEC, types.float64[:])
 _OUTPUTS_SIGNATURES = [types.void(v, _VEC, _SEA, _F, v, types.boolean) for v in _STATE_LAYOUTS]
 _ADVANCE_SIGNATURES = [types.void(v, _VEC, _SEA, _F, _F, _F, v, types.boolean)
                        for v in _STATE_LAYOUTS]

@@ -591,8 +591,12 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.nd
 def _step_any(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
               obs: np.ndarray, out: np.ndarray, mask: np.ndarray, work: np.ndarray,
               flags: np.ndarray, scratch: np.ndarray) -> None:
-    # the widened plant step for blocks of the elastic cable wide enough for it, else row by row
+    # the widened plant step for blocks of the elastic cable wide enough for it, else row by
+    # row; a block given no scratch (one of step_rows_parallel's) makes its own, only here
+    # where it needs one
     if widens(cfg[E_P0:E_P0 + N_PLANT_PARAMS], ws.shape[0]):
+        if scratch.shape[0] < scratch_size(waves.shape[1]):
+            scratch = np.empty(scratch_size(waves.shape[1]))
         _step_block(ws, cfg, waves, actions, obs, out, mask, work, flags, scratch)
         return
     for b in range(ws.shape[0]):
@@ -772,9 +776,9 @@ def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
     (B, 2), clipped in place; ``work, flags``: B _WORK_ROWS floats and 2 B flags to work in
     (in the envs' buffers, :func:`packed_offsets`). The rows go in blocks
     of :data:`uavbuoy_gym.plant_batch.BLOCK_WIDTH`, the widest the widened plant step takes,
-    one after the other in ``scratch`` (:func:`uavbuoy_gym.plant_batch.scratch_size` floats,
-    the caller's: allocated at every step, its 150 KB for a 32-component sea cost 9 us of a
-    step that a training loop runs from cold caches).
+    one after the other in ``scratch`` (:func:`uavbuoy_gym.plant_batch.scratch_size` floats).
+    The caller keeps it: allocating its 150 KB for a 32-component sea at every step cost 9 us
+    of a step that a training loop runs from cold caches.
 
     Returns ``(bad, ended)``: ``bad`` is -1, or, without stepping anything, the first row
     whose action is not finite; ``ended`` is how many of the stepped rows ended their episode
@@ -936,8 +940,7 @@ def step_rows_parallel(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actio
     for i in prange(nblocks):
         lo = i * n // nblocks
         hi = (i + 1) * n // nblocks
-        wide = widens(cfg[E_P0:E_P0 + N_PLANT_PARAMS], hi - lo)
         _step_any(ws[lo:hi], cfg, waves[lo:hi], actions[lo:hi], obs[lo:hi], out[lo:hi],
                   mask[lo:hi], work[lo * _WORK_ROWS:hi * _WORK_ROWS], flags[2 * lo:2 * hi],
-                  np.empty(scratch_size(waves.shape[1]) if wide else 0))
+                  np.empty(0))
     return -1, _count_ended(out, mask)
