@@ -100,16 +100,23 @@ class NativeVecEnv(VecEnv):
     def close(self) -> None:
         self.venv.close()
 
+    # One batched env holds every env: its attributes and methods are all of them at once.
+    # get_attr answers its attribute for each env asked; set_attr and env_method act on all
+    # envs or refuse, since a subset of them cannot be changed apart from the others.
+
     def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
         return [getattr(self.venv, attr_name) for _ in self._indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        self._every_env(indices, "set_attr", attr_name)
         setattr(self.venv, attr_name, value)
 
     def env_method(self, method_name: str, *method_args: Any, indices: Any = None,
                    **method_kwargs: Any) -> list[Any]:
-        method = getattr(self.venv, method_name)
-        return [method(*method_args, **method_kwargs) for _ in self._indices(indices)]
+        """The batched env's method, called once: its result stands for each env asked."""
+        self._every_env(indices, "env_method", method_name)
+        result = getattr(self.venv, method_name)(*method_args, **method_kwargs)
+        return [result for _ in self._indices(indices)]
 
     def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
         # its episode statistics are Monitor's, which evaluate_policy asks for
@@ -117,11 +124,24 @@ class NativeVecEnv(VecEnv):
         return [wrapped for _ in self._indices(indices)]
 
     def _indices(self, indices: Any) -> Sequence[int]:
+        n = self.num_envs
         if indices is None:
-            return range(self.num_envs)
-        if isinstance(indices, int):
-            return [indices]
-        return list(indices)
+            return range(n)
+        if isinstance(indices, int | np.integer):
+            indices = [indices]
+        asked = [int(i) for i in indices]
+        if any(not -n <= i < n for i in asked):
+            raise IndexError(f"indices {asked}: the vec env has {n} envs")
+        return asked
+
+    def _every_env(self, indices: Any, call: str, name: str) -> None:
+        # set_attr and env_method change the batched env, hence every env in it
+        asked = self._indices(indices)
+        if sorted({i % self.num_envs for i in asked}) != list(range(self.num_envs)):
+            raise ValueError(
+                f"{call}({name!r}, indices={list(asked)}): the native vec env is one batched "
+                f"env, so this acts on all its {self.num_envs} envs; pass indices=None (or "
+                f"every index), or use vec_env 'dummy' or 'subproc' for envs of their own")
 
 
 def make_sb3_vec_env(kind: str, n_envs: int, seed: int = 0,

@@ -480,3 +480,32 @@ def test_episode_start_is_what_the_scenario_defines(kwargs):
         assert ws[0, core.W_CUR] == sc.sea.current
         assert ws[0, core.W_ZREF] == sc.altitude_ref(buoy)
     assert ws[0, core.W_ZREF] == 12.5
+
+
+def test_sb3_adapter_attributes_and_methods_are_the_batched_envs():
+    """One batched env holds every env: get_attr answers its attribute for each env asked,
+    env_method calls its method once (not once per env) and answers the result for each,
+    set_attr sets it; both refuse a subset of the envs, which they cannot change alone, and
+    any call refuses an index past the last env."""
+    pytest.importorskip("stable_baselines3")
+    from agents.vec_env import NativeVecEnv
+
+    venv = NativeVecEnv(3, seed=0)
+    venv.reset()
+    assert venv.get_attr("num_envs") == [3, 3, 3]
+    assert venv.get_attr("render_mode", indices=1) == [None]
+    assert venv.get_attr("num_envs", indices=np.int64(2)) == [3]
+    calls = []
+    venv.venv.probe = lambda x, scale=1: calls.append(x) or x * scale
+    assert venv.env_method("probe", 2, scale=5) == [10, 10, 10]
+    assert venv.env_method("probe", 1, indices=[2, 0, 1]) == [1, 1, 1]
+    assert calls == [2, 1]
+    venv.set_attr("tag", "x", indices=[0, 1, -1])
+    assert venv.venv.tag == "x"
+    for call in (lambda: venv.set_attr("tag", "y", indices=[0]),
+                 lambda: venv.env_method("probe", 3, indices=[1, 2])):
+        with pytest.raises(ValueError, match="one batched env, so this acts on all its 3"):
+            call()
+    assert venv.venv.tag == "x" and calls == [2, 1]
+    with pytest.raises(IndexError, match=r"indices \[3\]: the vec env has 3 envs"):
+        venv.get_attr("num_envs", indices=3)
