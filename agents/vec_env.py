@@ -65,10 +65,22 @@ class NativeVecEnv(VecEnv):
         if seeds is None and self._first_seed is not None:
             seeds = [self._first_seed + i for i in range(self.num_envs)]
             self._first_seed = None
-        obs, _ = self.venv.reset(seed=seeds)
+        obs, _ = self.venv.reset(seed=seeds, options=self._common_options())
         self._reset_seeds()
+        self._reset_options()
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return obs
+
+    def _common_options(self) -> dict[str, Any] | None:
+        # SB3's set_options gives each env its own reset options; the batched env starts all
+        # its episodes under one dict (UAVBuoyVectorEnv.reset)
+        first = self._options[0]
+        if any(o is not first and not _same(o, first) for o in self._options[1:]):
+            raise ValueError(
+                "set_options: the native vec env resets all its envs with one options dict; "
+                "pass one dict (set_options(dict)), or use vec_env 'dummy' or 'subproc' for "
+                "options per env")
+        return first or None
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions)
@@ -142,6 +154,13 @@ class NativeVecEnv(VecEnv):
                 f"{call}({name!r}, indices={list(asked)}): the native vec env is one batched "
                 f"env, so this acts on all its {self.num_envs} envs; pass indices=None (or "
                 f"every index), or use vec_env 'dummy' or 'subproc' for envs of their own")
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Whether two reset options are equal, arrays among their values compared by entries."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    return bool(np.array_equal(a, b))
 
 
 def make_sb3_vec_env(kind: str, n_envs: int, seed: int = 0,

@@ -509,3 +509,26 @@ def test_sb3_adapter_attributes_and_methods_are_the_batched_envs():
     assert venv.venv.tag == "x" and calls == [2, 1]
     with pytest.raises(IndexError, match=r"indices \[3\]: the vec env has 3 envs"):
         venv.get_attr("num_envs", indices=3)
+
+
+def test_sb3_adapter_takes_sb3s_reset_options():
+    """SB3's set_options reaches the batched env's next reset (the sea phases of every env's
+    episode, as the single env takes them), once; options that differ between envs, which one
+    batched reset cannot take, are refused with a message that says so."""
+    pytest.importorskip("stable_baselines3")
+    from agents.vec_env import NativeVecEnv
+
+    kw = {"scenario": "icra2021_c2"}
+    phases = np.array([0.3, 1.1])
+    venv = NativeVecEnv(2, seed=0, **kw)
+    venv.set_options({"phases": phases})
+    obs = venv.reset()
+    single = gym.make(ENV_ID, **kw)
+    given, _ = single.reset(seed=1, options={"phases": phases})
+    drawn, _ = single.reset(seed=1)
+    assert not np.array_equal(given, drawn)
+    assert np.array_equal(obs[1], given)
+    assert np.array_equal(venv.reset()[1], drawn)  # the options held for one reset
+    venv.set_options([{"phases": phases}, {"phases": phases + 1.0}])
+    with pytest.raises(ValueError, match="one options dict"):
+        venv.reset()
