@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import gymnasium as gym
 import numpy as np
@@ -162,7 +163,8 @@ def test_stage_loops_compile_to_packed_arithmetic():
     scratch array (run-time strides) and signed run-time offsets, it left them scalar (no
     vsqrtpd at all); with log10's table lookups inside the rate loop, it left that loop scalar
     (2 and 1 vsqrtpd, those of the speed loops). Compiles both functions afresh, as the cache
-    keeps no assembly: about 20 s."""
+    keeps no assembly: about 20 s. The widest of those square roots (ymm, zmm registers) is
+    also the width MIN_ROWS reads from the CPU features."""
     from llvmlite import binding
     from numba import njit, typeof
 
@@ -187,6 +189,11 @@ def test_stage_loops_compile_to_packed_arithmetic():
         fresh.compile(tuple(typeof(a) for a in args))
         asm = next(iter(fresh.inspect_asm().values()))
         assert asm.count("vsqrtpd") >= sites, kernel.__name__
+        # the widest packed square roots are as many doubles as MIN_ROWS takes from the CPU
+        # features: a block narrower than them runs in the loops' scalar remainder
+        lanes = {"x": 2, "y": 4, "z": 8}
+        widest = max(lanes[r] for r in re.findall(r"vsqrtpd\s+[^\n]*%([xyz])mm", asm))
+        assert max(4, widest) == plant_batch.MIN_ROWS, kernel.__name__
 
 
 @pytest.mark.parametrize(("features", "doubles"), [
@@ -194,8 +201,7 @@ def test_stage_loops_compile_to_packed_arithmetic():
     ("", 2)])
 def test_vector_width_from_the_cpu_features_numba_compiles_for(monkeypatch, features, doubles):
     """MIN_ROWS follows the widest vector numba compiles for (NUMBA_CPU_FEATURES when set):
-    a block narrower than one vector would run the widened loops in their scalar remainder."""
+    a block narrower than one vector would run the widened loops in their scalar remainder.
+    (test_stage_loops_compile_to_packed_arithmetic checks the host's against its assembly.)"""
     monkeypatch.setattr(plant_batch.config, "CPU_FEATURES", features)
     assert plant_batch._vector_doubles() == doubles
-    monkeypatch.undo()
-    assert max(4, plant_batch._vector_doubles()) == plant_batch.MIN_ROWS
