@@ -59,19 +59,16 @@ def _cross_cable(ws: np.ndarray, p: np.ndarray, b: int) -> None:
     s[S_ZUD] += dz / r
 
 
-@pytest.mark.parametrize(("cable", "substeps", "n"), [
-    ("elastic", 1, 8), ("elastic", 1, 13), ("elastic", 3, 8), ("rigid", 1, 8),
-])
-def test_rows_equal_the_single_state_step_bit_for_bit(cable, substeps, n):
+@pytest.mark.parametrize(("substeps", "n"), [(1, 8), (1, 13), (3, 8)])
+def test_rows_equal_the_single_state_step_bit_for_bit(substeps, n):
     """Ten physics steps of n rows (one crossing r = l, one inactive) give exactly the states
     and outputs of plant_advance and plant_outputs applied to each row alone, with one RK4
     substep per physics step (the default cable) and with three (a stiffer one). Thirteen
     rows are vectors of eight (AVX-512) or four (AVX2) envs and the rows the loops' scalar
     remainder takes."""
-    ws, waves, p = _rows(n, cable=cable)
+    ws, waves, p = _rows(n, cable="elastic")
     p[P_CABLE_NSUB] = substeps
-    if cable == "elastic":
-        _cross_cable(ws, p, 2)
+    _cross_cable(ws, p, 2)
     y0 = ws[:, W_Y:W_Y + N_OUTPUTS]
     for b in range(n):  # outputs consistent with the edited states
         plant_outputs(ws[b, W_S:W_S + N_STATE], p, waves[b], ws[b, W_CUR], y0[b], True)
@@ -101,7 +98,37 @@ def test_rows_equal_the_single_state_step_bit_for_bit(cable, substeps, n):
         crossed |= (r0 - p[P_L]) * (r1 - p[P_L]) < 0.0
         assert np.array_equal(ws, ref)
     assert np.array_equal(ws[5], start[5])  # the inactive row is untouched
-    assert crossed == (cable == "elastic")  # the refined substep was exercised
+    assert crossed  # the refined substep was exercised
+
+
+@pytest.mark.parametrize(("cable", "n"), [("elastic", plant_batch.MIN_ROWS - 1), ("rigid", 8)])
+def test_rows_refuse_a_block_that_does_not_widen(cable, n):
+    """Blocks narrower than MIN_ROWS, and the rigid cable, take plant_advance row by row (the
+    env kernels choose by widens); the widened entry points refuse them, untouched."""
+    ws, waves, p = _rows(n, cable=cable)
+    start = ws.copy()
+    S, Y = ws[:, W_S:W_S + N_STATE], ws[:, W_Y:W_Y + N_OUTPUTS]
+    cur = np.ascontiguousarray(ws[:, W_CUR])
+    active = np.ones(n, dtype=np.bool_)
+    scratch = np.empty(plant_batch.scratch_size(waves.shape[1]))
+    assert not plant_batch.widens(p, n)
+    with pytest.raises(ValueError, match="at least MIN_ROWS rows"):
+        plant_batch.advance_rows(S, Y, p, waves, cur, cur, cur, active, scratch, True)
+    with pytest.raises(ValueError, match="row by row with plant_advance"):
+        plant_batch.outputs_rows(S, Y, p, waves, cur, active, scratch, True)
+    assert np.array_equal(ws, start)
+
+
+def _advance_and_outputs(S, Y, p, waves, cur, u1c, u2c, active, scratch, angles):
+    # one physics step of the rows, as the env kernels take it: widened, or row by row
+    if plant_batch.widens(p, S.shape[0]):
+        plant_batch.advance_rows(S, Y, p, waves, cur, u1c, u2c, active, scratch, angles)
+        plant_batch.outputs_rows(S, Y, p, waves, cur, active, scratch, angles)
+        return
+    for b in range(S.shape[0]):
+        if active[b]:
+            plant_advance(S[b], p, waves[b], cur[b], u1c[b], u2c[b], Y[b], angles)
+            plant_outputs(S[b], p, waves[b], cur[b], Y[b], angles)
 
 
 @pytest.mark.parametrize(("cable", "n"), [("elastic", 8), ("elastic", 1), ("rigid", 8)])
@@ -129,10 +156,8 @@ def test_angles_left_to_the_end_are_the_ones_every_substep_takes(cable, n):
         [W_S + S_AL] if cable == "elastic" else [])
     kept = np.setdiff1d(np.arange(ws.shape[1]), left_out)
     for _ in range(10):
-        plant_batch.advance_rows(S, Y, p, waves, cur, u1c, u2c, active, scratch, False)
-        plant_batch.outputs_rows(S, Y, p, waves, cur, active, scratch, False)
-        plant_batch.advance_rows(S_ref, Y_ref, p, waves, cur, u1c, u2c, active, scratch, True)
-        plant_batch.outputs_rows(S_ref, Y_ref, p, waves, cur, active, scratch, True)
+        _advance_and_outputs(S, Y, p, waves, cur, u1c, u2c, active, scratch, False)
+        _advance_and_outputs(S_ref, Y_ref, p, waves, cur, u1c, u2c, active, scratch, True)
         assert np.array_equal(ws[:, kept], ref[:, kept])
         # the slope's tangent and the pitch's sine stand in for the two angles
         np.testing.assert_allclose(Y[:, Y_THW], np.tan(Y_ref[:, Y_THW]), rtol=1e-14, atol=1e-15)

@@ -107,20 +107,20 @@ __all__ = [
 ]
 
 
-# plant_outputs and plant_advance are compiled for these types only: a state vector and
-# output vector of their own (contiguous) or rows of a 2-D workspace ('A' layout), and
+# plant_outputs and plant_advance are compiled for these types only: a contiguous state
+# vector and output vector (numba passes a contiguous row of a 2-D workspace as one), and
 # ``angles`` as a run-time flag. Left to numba, every constant flag a caller passes (and a
 # default left out) is a literal type of its own, and each of them and each layout another
 # copy of the whole inlined step: ten of them in the test suite, 20-60 s each to compile
 # from a cold cache. With signatures they compile where they are defined, so they come after
-# every function they call.
+# every function they call. A strided ('A') view of the same rows is refused: it was one more
+# copy, 57 s of compiling at every import from a cold cache and 1.5-2 % slower per step
+# (its stride), for the batched step's row-by-row fallback that the env never took.
 _F = types.float64
 _VEC = types.float64[::1]
 _SEA = types.float64[:, ::1]
-_STATE_LAYOUTS = (_VEC, types.float64[:])
-_OUTPUTS_SIGNATURES = [types.void(v, _VEC, _SEA, _F, v, types.boolean) for v in _STATE_LAYOUTS]
-_ADVANCE_SIGNATURES = [types.void(v, _VEC, _SEA, _F, _F, _F, v, types.boolean)
-                       for v in _STATE_LAYOUTS]
+_OUTPUTS_SIGNATURE = types.void(_VEC, _VEC, _SEA, _F, _VEC, types.boolean)
+_ADVANCE_SIGNATURE = types.void(_VEC, _VEC, _SEA, _F, _F, _F, _VEC, types.boolean)
 
 
 @njit(cache=True, inline="always")
@@ -230,7 +230,7 @@ def _elastic_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: f
     y[Y_DISTD] = rd
 
 
-@njit(_OUTPUTS_SIGNATURES, cache=True, error_model="numpy")
+@njit(_OUTPUTS_SIGNATURE, cache=True, error_model="numpy")
 def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
                   y: np.ndarray, angles: bool) -> None:
     """Fill ``y`` (layout ``Y_*``) with the algebraic outputs at the state ``s``.
@@ -452,7 +452,7 @@ def _finish_step(s: np.ndarray, p: np.ndarray, u1c: float, u2c: float,
     s[S_K] = s[S_K] + 1.0
 
 
-@njit(_ADVANCE_SIGNATURES, cache=True, error_model="numpy")
+@njit(_ADVANCE_SIGNATURE, cache=True, error_model="numpy")
 def plant_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
                   u1c: float, u2c: float, y: np.ndarray, angles: bool) -> None:
     """Advance ``s`` in place from step k to k+1 under the commands ``u1c`` (N), ``u2c`` (N m).

@@ -27,7 +27,8 @@ come from the C library: at every physics step, or with ``angles=False`` (the en
 once at the end of its control step (:func:`uavbuoy_gym.plant.finish_substeps`, which also
 takes the surface elevation under the UAV that ``angles=False`` leaves out). The rigid
 cable and forward Euler (the paper's model), and blocks of fewer than :data:`MIN_ROWS` envs,
-take the single-state step env by env.
+take the single-state step env by env: the caller chooses by :func:`widens`, and
+:func:`advance_rows` and :func:`outputs_rows` refuse those blocks.
 
 Arrays: ``S`` (B, N_STATE) and ``Y`` (B, N_OUTPUTS) are the envs' states and outputs (views of
 the env workspace), ``waves`` (B, n, WAVE_COLUMNS) their seas, ``current`` (B,) the lumped
@@ -111,8 +112,6 @@ from uavbuoy_gym.plant import (
     _finish_step,
     _stretched,
     buoy_terms,
-    plant_advance,
-    plant_outputs,
     refined_substep,
     store_elastic_state,
 )
@@ -470,11 +469,16 @@ def _refined(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float, 
 # advance_rows and outputs_rows are compiled for these types only (``angles`` a run-time
 # flag), as plant.plant_advance is: the rows are a 2-D workspace's column slices, and a
 # constant flag or a contiguous block would each be another copy of the widened step. They
-# compile where they are defined: outputs_rows is last, after _elastic_outputs_rows.
+# compile where they are defined: outputs_rows is last, after _elastic_outputs_rows. They
+# take widened blocks only: a row of such a view is strided to numba, and plant_advance,
+# compiled for contiguous rows, would have needed a copy of its own for it.
 _ROWS = types.float64[:, :]
 _VEC = types.float64[::1]
 _SEAS = types.float64[:, :, ::1]
 _FLAGS = types.boolean[::1]
+_NOT_WIDENED = ("advance_rows and outputs_rows take blocks of the elastic cable of at least "
+                "MIN_ROWS rows (widens); step the others row by row with plant_advance and "
+                "plant_outputs")
 
 
 @njit(types.void(_ROWS, _ROWS, _VEC, _SEAS, _VEC, _VEC, _VEC, _FLAGS, _VEC, types.boolean),
@@ -482,15 +486,13 @@ _FLAGS = types.boolean[::1]
 def advance_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
                  current: np.ndarray, u1c: np.ndarray, u2c: np.ndarray, active: np.ndarray,
                  scratch: np.ndarray, angles: bool) -> None:
-    """:func:`uavbuoy_gym.plant.plant_advance` of every active env under the commands
-    ``u1c`` (N), ``u2c`` (N m); ``Y`` holds their outputs at the current state. ``angles``
-    as there."""
-    if widens(p, S.shape[0]):
-        _elastic_rows(S, Y, p, waves, current, u1c, u2c, active, scratch, angles)
-        return
-    for b in range(S.shape[0]):
-        if active[b]:
-            plant_advance(S[b], p, waves[b], current[b], u1c[b], u2c[b], Y[b], angles)
+    """:func:`uavbuoy_gym.plant.plant_advance` of every active env of a block that
+    :func:`widens` under the commands ``u1c`` (N), ``u2c`` (N m); ``Y`` holds their outputs
+    at the current state. ``angles`` as there. A block that does not widen takes
+    ``plant_advance`` row by row, on each row's contiguous views (the env kernels' choice)."""
+    if not widens(p, S.shape[0]):
+        raise ValueError(_NOT_WIDENED)
+    _elastic_rows(S, Y, p, waves, current, u1c, u2c, active, scratch, angles)
 
 
 @njit(cache=True, error_model="numpy")
@@ -583,11 +585,8 @@ def _elastic_outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, n_compone
 def outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray,
                  current: np.ndarray, active: np.ndarray, scratch: np.ndarray,
                  angles: bool) -> None:
-    """:func:`uavbuoy_gym.plant.plant_outputs` of every active env (``angles`` as in
-    :func:`advance_rows`)."""
-    if widens(p, S.shape[0]):
-        _elastic_outputs_rows(S, Y, p, waves.shape[1], current, active, scratch, angles)
-        return
-    for b in range(S.shape[0]):
-        if active[b]:
-            plant_outputs(S[b], p, waves[b], current[b], Y[b], angles)
+    """:func:`uavbuoy_gym.plant.plant_outputs` of every active env of a block that
+    :func:`widens` (``angles`` as in :func:`advance_rows`)."""
+    if not widens(p, S.shape[0]):
+        raise ValueError(_NOT_WIDENED)
+    _elastic_outputs_rows(S, Y, p, waves.shape[1], current, active, scratch, angles)
