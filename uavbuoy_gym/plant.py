@@ -114,8 +114,8 @@ __all__ = [
 # copy of the whole inlined step: ten of them in the test suite, 20-60 s each to compile
 # from a cold cache. With signatures they compile where they are defined, so they come after
 # every function they call. A strided ('A') view of the same rows is refused: it was one more
-# copy, 57 s of compiling at every import from a cold cache and 1.5-2 % slower per step
-# (its stride), for the batched step's row-by-row fallback that the env never took.
+# copy (about 57 s more compiling from a cold cache, and 1.5-2 % slower per step for its
+# stride) for the batched step's row-by-row fallback, which the env kernels never took.
 _F = types.float64
 _VEC = types.float64[::1]
 _SEA = types.float64[:, ::1]
