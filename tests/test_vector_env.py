@@ -532,3 +532,39 @@ def test_sb3_adapter_takes_sb3s_reset_options():
     venv.set_options([{"phases": phases}, {"phases": phases + 1.0}])
     with pytest.raises(ValueError, match="one options dict"):
         venv.reset()
+
+
+def test_gymnasium_vector_wrappers_run_on_the_native_env():
+    """Gymnasium's own vector wrappers take the native env as they take SyncVectorEnv: the
+    episode statistics of RecordEpisodeStatistics are the episodes the env ends (length and
+    return, summed from the wrapped rewards), RescaleAction maps [-2, 2] onto its [-1, 1]
+    actions, and DictInfoToList turns its dict of arrays into one dict per env."""
+    from gymnasium.wrappers import vector as vw
+
+    kw = {"episode_duration": 0.2, "max_episode_steps": 10}
+    venv = vw.RescaleAction(vw.RecordEpisodeStatistics(gym.make_vec(ENV_ID, num_envs=3, **kw)),
+                            -2.0, 2.0)
+    plain = gym.make_vec(ENV_ID, num_envs=3, **kw)
+    venv.reset(seed=0)
+    plain.reset(seed=0)
+    act = np.array([[-0.9, 0.0], [-0.9, 0.4], [2.0, -2.0]])
+    returns = np.zeros(3)
+    ended = 0
+    for _ in range(25):
+        *_, info = venv.step(act)
+        _, rew, term, trunc, _ = plain.step(act / 2.0)
+        returns += rew
+        done = term | trunc
+        if done.any():
+            assert np.array_equal(info["_episode"], done)
+            # RescaleAction computes in the float32 of the action space
+            np.testing.assert_allclose(info["episode"]["r"][done], returns[done], rtol=1e-6)
+            assert (info["episode"]["l"][trunc & ~term] == 10).all()
+            returns[done] = 0.0
+            ended += int(done.sum())
+    assert ended >= 6  # the 10-step limit alone ends two episodes per env in 25 steps
+    listed = vw.DictInfoToList(gym.make_vec(ENV_ID, num_envs=2, **kw))
+    _, infos = listed.reset(seed=0)
+    assert len(infos) == 2 and set(infos[0]) == set(infos[1]) and "V" in infos[0]
+    _, _, _, _, infos = listed.step(np.zeros((2, 2)))
+    assert infos[0]["t"] == infos[1]["t"] > 0.0
