@@ -534,6 +534,8 @@ def test_sb3_adapter_takes_sb3s_reset_options():
         venv.reset()
 
 
+# RescaleAction builds its float32 Box from float64 bounds, which Gymnasium warns about
+@pytest.mark.filterwarnings("ignore:.*precision lowered by casting to float32")
 def test_gymnasium_vector_wrappers_run_on_the_native_env():
     """Gymnasium's own vector wrappers take the native env as they take SyncVectorEnv: the
     episode statistics of RecordEpisodeStatistics are the episodes the env ends (length and
