@@ -540,7 +540,8 @@ def test_gymnasium_vector_wrappers_run_on_the_native_env():
     """Gymnasium's own vector wrappers take the native env as they take SyncVectorEnv: the
     episode statistics of RecordEpisodeStatistics are the episodes the env ends (length and
     return, summed from the wrapped rewards), RescaleAction maps [-2, 2] onto its [-1, 1]
-    actions, and DictInfoToList turns its dict of arrays into one dict per env."""
+    actions, NormalizeObservation (under ClipAction) keeps the mean of its observations, and
+    DictInfoToList turns its dict of arrays into one dict per env."""
     from gymnasium.wrappers import vector as vw
 
     kw = {"episode_duration": 0.2, "max_episode_steps": 10}
@@ -565,6 +566,15 @@ def test_gymnasium_vector_wrappers_run_on_the_native_env():
             returns[done] = 0.0
             ended += int(done.sum())
     assert ended >= 6  # the 10-step limit alone ends two episodes per env in 25 steps
+    # NormalizeObservation's running mean is the mean of the env's own observations
+    normed = vw.ClipAction(vw.NormalizeObservation(gym.make_vec(ENV_ID, num_envs=3, **kw)))
+    raw = [plain.reset(seed=1)[0]]
+    normed.reset(seed=1)
+    for _ in range(5):
+        normed.step(act * 3.0)
+        raw.append(plain.step(np.clip(act * 3.0, -1.0, 1.0))[0])
+    np.testing.assert_allclose(normed.env.obs_rms.mean, np.concatenate(raw).mean(axis=0),
+                               rtol=1e-3, atol=1e-6)
     listed = vw.DictInfoToList(gym.make_vec(ENV_ID, num_envs=2, **kw))
     _, infos = listed.reset(seed=0)
     assert len(infos) == 2 and set(infos[0]) == set(infos[1]) and "V" in infos[0]
