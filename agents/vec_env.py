@@ -126,9 +126,9 @@ class NativeVecEnv(VecEnv):
     def env_method(self, method_name: str, *method_args: Any, indices: Any = None,
                    **method_kwargs: Any) -> list[Any]:
         """The batched env's method, called once: its result stands for each env asked."""
-        self._every_env(indices, "env_method", method_name)
+        asked = self._every_env(indices, "env_method", method_name)
         result = getattr(self.venv, method_name)(*method_args, **method_kwargs)
-        return [result for _ in self._indices(indices)]
+        return [result for _ in asked]
 
     def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
         # its episode statistics are Monitor's, which evaluate_policy asks for
@@ -146,14 +146,16 @@ class NativeVecEnv(VecEnv):
             raise IndexError(f"indices {asked}: the vec env has {n} envs")
         return asked
 
-    def _every_env(self, indices: Any, call: str, name: str) -> None:
-        # set_attr and env_method change the batched env, hence every env in it
+    def _every_env(self, indices: Any, call: str, name: str) -> Sequence[int]:
+        # set_attr and env_method change the batched env, hence every env in it: the indices
+        # asked, if they are all of them
         asked = self._indices(indices)
         if sorted({i % self.num_envs for i in asked}) != list(range(self.num_envs)):
             raise ValueError(
                 f"{call}({name!r}, indices={list(asked)}): the native vec env is one batched "
                 f"env, so this acts on all its {self.num_envs} envs; pass indices=None (or "
                 f"every index), or use vec_env 'dummy' or 'subproc' for envs of their own")
+        return asked
 
 
 def _same(a: Any, b: Any) -> bool:

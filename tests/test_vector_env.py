@@ -552,8 +552,8 @@ def test_gymnasium_vector_wrappers_run_on_the_native_env():
     plain.reset(seed=0)
     act = np.array([[-0.9, 0.0], [-0.9, 0.4], [2.0, -2.0]])
     returns = np.zeros(3)
-    ended = 0
-    for _ in range(25):
+    ends = []
+    for k in range(25):
         *_, info = venv.step(act)
         _, rew, term, trunc, _ = plain.step(act / 2.0)
         returns += rew
@@ -562,10 +562,10 @@ def test_gymnasium_vector_wrappers_run_on_the_native_env():
             assert np.array_equal(info["_episode"], done)
             # RescaleAction computes in the float32 of the action space
             np.testing.assert_allclose(info["episode"]["r"][done], returns[done], rtol=1e-6)
-            assert (info["episode"]["l"][trunc & ~term] == 10).all()
+            ends.append((k, done.sum(), term.sum(), info["episode"]["l"][done].tolist()))
             returns[done] = 0.0
-            ended += int(done.sum())
-    assert ended >= 6  # the 10-step limit alone ends two episodes per env in 25 steps
+    # the 10-step limit ends every env's episode at steps 9 and 20 (step 10: the autoreset)
+    assert ends == [(9, 3, 0, [10, 10, 10]), (20, 3, 0, [10, 10, 10])]
     # NormalizeObservation's running mean is the mean of the env's own observations
     normed = vw.ClipAction(vw.NormalizeObservation(gym.make_vec(ENV_ID, num_envs=3, **kw)))
     raw = [plain.reset(seed=1)[0]]
@@ -573,10 +573,11 @@ def test_gymnasium_vector_wrappers_run_on_the_native_env():
     for _ in range(5):
         normed.step(act * 3.0)
         raw.append(plain.step(np.clip(act * 3.0, -1.0, 1.0))[0])
+    # (to the 1e-4 count RunningMeanStd starts from: 5.6e-6 relative after 18 observations)
     np.testing.assert_allclose(normed.env.obs_rms.mean, np.concatenate(raw).mean(axis=0),
-                               rtol=1e-3, atol=1e-6)
+                               rtol=1e-5, atol=1e-9)
     listed = vw.DictInfoToList(gym.make_vec(ENV_ID, num_envs=2, **kw))
     _, infos = listed.reset(seed=0)
     assert len(infos) == 2 and set(infos[0]) == set(infos[1]) and "V" in infos[0]
     _, _, _, _, infos = listed.step(np.zeros((2, 2)))
-    assert infos[0]["t"] == infos[1]["t"] > 0.0
+    assert infos[0]["t"] == infos[1]["t"] == pytest.approx(0.02)  # one 50 Hz control step

@@ -520,7 +520,6 @@ def plant_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     _finish_step(s, p, u1c, u2c, y)
 
 
-
 def initial_lag_output(p: PlantParams, thrust: float) -> float:
     """The thrust lag's output at t = 0 for rotors that hold ``thrust`` (N): under
     ``motor_init = "authors"`` exp(-T/T_m) times it, as the model's transfer-function initial

@@ -109,6 +109,7 @@ from uavbuoy_gym.layout import (
     Y_ZUDD,
 )
 from uavbuoy_gym.plant import (
+    _VEC,
     _finish_step,
     _stretched,
     buoy_terms,
@@ -473,7 +474,6 @@ def _refined(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float, 
 # take widened blocks only: a row of such a view is strided to numba, and plant_advance,
 # compiled for contiguous rows, would have needed a copy of its own for it.
 _ROWS = types.float64[:, :]
-_VEC = types.float64[::1]
 _SEAS = types.float64[:, :, ::1]
 _FLAGS = types.boolean[::1]
 _NOT_WIDENED = ("advance_rows and outputs_rows take blocks of the elastic cable of at least "
