@@ -152,8 +152,8 @@ def dynamic_count() -> tuple[collections.Counter[str], int]:
         try:
             COUNTS.clear()
             plant.plant_advance(so, po, wo, CountingFloat(cur), CountingFloat(30.0),
-                                CountingFloat(0.0), yo, True)
-            plant.plant_outputs(so, po, wo, CountingFloat(cur), yo, True)
+                                CountingFloat(0.0), yo, True, _NO_EXPANSION)
+            plant.plant_outputs(so, po, wo, CountingFloat(cur), yo, True, _NO_EXPANSION)
         finally:
             for m in modules:
                 m.math = math
@@ -162,11 +162,15 @@ def dynamic_count() -> tuple[collections.Counter[str], int]:
     return collections.Counter(COUNTS), waves.shape[0]
 
 
+# the exact sea: the count is of the paper's physics step, the closed-loop runner's
+_NO_EXPANSION = plant.no_expansion()
+
+
 @njit
 def _physics_steps(n, s, p, waves, cur, y):
     for _ in range(n):
-        plant.plant_advance(s, p, waves, cur, 30.0, 0.0, y, True)
-        plant.plant_outputs(s, p, waves, cur, y, True)
+        plant.plant_advance(s, p, waves, cur, 30.0, 0.0, y, True, _NO_EXPANSION)
+        plant.plant_outputs(s, p, waves, cur, y, True, _NO_EXPANSION)
 
 
 _IR_OPS = ("fadd", "fsub", "fmul", "fdiv", "fneg")

@@ -29,9 +29,12 @@ from uavbuoy_gym.layout import (
     pack_plant,
 )
 from uavbuoy_gym.params import ModelOptions, PlantParams
-from uavbuoy_gym.plant import initial_state, plant_advance, plant_outputs
+from uavbuoy_gym.plant import initial_state, no_expansion, plant_advance, plant_outputs
 from uavbuoy_gym.scenario import Scenario
 from uavbuoy_gym.sea import WAVE_COLUMNS
+
+#: the exact sea at every stage, for the plant step called directly
+NO_EXPANSION = no_expansion()
 
 NO_WAVES = np.zeros((0, WAVE_COLUMNS))
 
@@ -263,10 +266,10 @@ def _open_loop(p: PlantParams, s: np.ndarray, seconds: float, u1: float = 0.0):
     y = np.zeros(N_OUTPUTS)
     states, outs = [], []
     for _ in range(round(seconds / p.options.dt)):
-        plant_outputs(s, packed, NO_WAVES, 0.0, y, True)
+        plant_outputs(s, packed, NO_WAVES, 0.0, y, True, NO_EXPANSION)
         states.append(s.copy())
         outs.append(y.copy())
-        plant_advance(s, packed, NO_WAVES, 0.0, u1, 0.0, y, True)
+        plant_advance(s, packed, NO_WAVES, 0.0, u1, 0.0, y, True, NO_EXPANSION)
     return np.array(states), np.array(outs)
 
 

@@ -58,7 +58,13 @@ from uavbuoy_gym.layout import (
     pack_plant,
 )
 from uavbuoy_gym.params import PlantParams, profile
-from uavbuoy_gym.plant import initial_state, plant_advance, plant_outputs, settle_cable
+from uavbuoy_gym.plant import (
+    initial_state,
+    no_expansion,
+    plant_advance,
+    plant_outputs,
+    settle_cable,
+)
 from uavbuoy_gym.sea import (
     WAVE_K,
     WAVE_OMEGA,
@@ -69,6 +75,9 @@ from uavbuoy_gym.sea import (
     sea_kinematics,
     wavenumber,
 )
+
+#: the exact sea at every stage, for the plant step called directly
+NO_EXPANSION = no_expansion()
 
 G = 9.81
 H = 10.0
@@ -425,11 +434,11 @@ def _open_loop(sc, dt, integrator, duration=1.0, u1c=21.0, record=False):
     y = np.zeros(N_OUTPUTS)
     rows = []
     for _ in range(round(duration / dt)):
-        plant_outputs(s, v, waves, 0.0, y, True)
+        plant_outputs(s, v, waves, 0.0, y, True, NO_EXPANSION)
         if record:
             rows.append((y[Y_VIM], s[S_XBD] - y[Y_VWX], y[Y_U1], y[Y_ZETA] - s[S_ZB],
                          y[Y_AWT], y[Y_TENSION], y[Y_AXIAL]))
-        plant_advance(s, v, waves, 0.0, u1c, 0.0, y, True)
+        plant_advance(s, v, waves, 0.0, u1c, 0.0, y, True, NO_EXPANSION)
     if p.options.cable == "elastic":
         return s[ELASTIC_MECH].copy(), np.array(rows)
     return s[:N_MECH].copy(), np.array(rows)

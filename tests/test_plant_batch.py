@@ -17,6 +17,7 @@ from uavbuoy_gym.layout import (
     N_PLANT_PARAMS,
     N_STATE,
     P_CABLE_NSUB,
+    P_DT,
     P_L,
     S_AL,
     S_XB,
@@ -29,7 +30,17 @@ from uavbuoy_gym.layout import (
     Y_THW,
     Y_ZETA_U,
 )
-from uavbuoy_gym.plant import finish_substeps, plant_advance, plant_outputs
+from uavbuoy_gym.plant import (
+    finish_substeps,
+    no_expansion,
+    plant_advance,
+    plant_outputs,
+    start_expansion,
+)
+from uavbuoy_gym.sea_expansion import EXPANSION_SIZE, X_ON
+
+#: the exact sea at every stage, for the plant step called directly
+NO_EXPANSION = no_expansion()
 
 
 def _rows(n: int = 8, **kwargs):
@@ -59,19 +70,24 @@ def _cross_cable(ws: np.ndarray, p: np.ndarray, b: int) -> None:
     s[S_ZUD] += dz / r
 
 
-@pytest.mark.parametrize(("substeps", "n"), [(1, 8), (1, 13), (3, 8)])
-def test_rows_equal_the_single_state_step_bit_for_bit(substeps, n):
+@pytest.mark.parametrize(("substeps", "n", "scenario"), [
+    (1, 8, "icra2021_c2"), (1, 13, "icra2021_c2"), (3, 8, "icra2021_c2"),
+    (1, 8, "irregular_c2"), (1, 13, "irregular_c2"),
+])
+def test_rows_equal_the_single_state_step_bit_for_bit(substeps, n, scenario):
     """Ten physics steps of n rows (one crossing r = l, one inactive) give exactly the states
     and outputs of plant_advance and plant_outputs applied to each row alone, with one RK4
     substep per physics step (the default cable) and with three (a stiffer one). Thirteen
     rows are vectors of eight (AVX-512) or four (AVX2) envs and the rows the loops' scalar
-    remainder takes."""
-    ws, waves, p = _rows(n, cable="elastic")
+    remainder takes. The 32-component irregular sea takes its stages from the sea's expansion
+    about the ten steps (expand_seas against start_expansion); C2's two components, exactly."""
+    ws, waves, p = _rows(n, cable="elastic", scenario=scenario)
     p[P_CABLE_NSUB] = substeps
     _cross_cable(ws, p, 2)
     y0 = ws[:, W_Y:W_Y + N_OUTPUTS]
     for b in range(n):  # outputs consistent with the edited states
-        plant_outputs(ws[b, W_S:W_S + N_STATE], p, waves[b], ws[b, W_CUR], y0[b], True)
+        plant_outputs(ws[b, W_S:W_S + N_STATE], p, waves[b], ws[b, W_CUR], y0[b], True,
+                      NO_EXPANSION)
     start = ws.copy()
     active = np.ones(n, dtype=np.bool_)
     active[5] = False
@@ -82,6 +98,11 @@ def test_rows_equal_the_single_state_step_bit_for_bit(substeps, n):
     cur = np.ascontiguousarray(ws[:, W_CUR])
     scratch = np.empty(plant_batch.scratch_size(waves.shape[1]))
     plant_batch.prepare_seas(waves, p, scratch)
+    plant_batch.expand_seas(S, p, waves.shape[1], scratch, 10 * p[P_DT])
+    ex = np.zeros((n, EXPANSION_SIZE))
+    for b in range(n):
+        start_expansion(ex[b], ref[b, W_S:W_S + N_STATE], p, waves[b], 10 * p[P_DT])
+    assert np.all(ex[:, X_ON] == (1.0 if scenario == "irregular_c2" else 0.0))
     crossed = False
     for _ in range(10):
         before = ref[2, W_S:W_S + N_STATE].copy()
@@ -90,8 +111,8 @@ def test_rows_equal_the_single_state_step_bit_for_bit(substeps, n):
         for b in range(n):
             if active[b]:
                 s, y = ref[b, W_S:W_S + N_STATE], ref[b, W_Y:W_Y + N_OUTPUTS]
-                plant_advance(s, p, waves[b], cur[b], u1c[b], u2c[b], y, True)
-                plant_outputs(s, p, waves[b], cur[b], y, True)
+                plant_advance(s, p, waves[b], cur[b], u1c[b], u2c[b], y, True, ex[b])
+                plant_outputs(s, p, waves[b], cur[b], y, True, ex[b])
         r0 = math.hypot(before[S_XU] - before[S_XB], before[S_ZU] - before[S_ZB])
         after = ref[2, W_S:W_S + N_STATE]
         r1 = math.hypot(after[S_XU] - after[S_XB], after[S_ZU] - after[S_ZB])
@@ -127,8 +148,8 @@ def _advance_and_outputs(S, Y, p, waves, cur, u1c, u2c, active, scratch, angles)
         return
     for b in range(S.shape[0]):
         if active[b]:
-            plant_advance(S[b], p, waves[b], cur[b], u1c[b], u2c[b], Y[b], angles)
-            plant_outputs(S[b], p, waves[b], cur[b], Y[b], angles)
+            plant_advance(S[b], p, waves[b], cur[b], u1c[b], u2c[b], Y[b], angles, NO_EXPANSION)
+            plant_outputs(S[b], p, waves[b], cur[b], Y[b], angles, NO_EXPANSION)
 
 
 @pytest.mark.parametrize(("cable", "n"), [("elastic", 8), ("elastic", 1), ("rigid", 8)])
@@ -143,7 +164,8 @@ def test_angles_left_to_the_end_are_the_ones_every_substep_takes(cable, n):
         _cross_cable(ws, p, 0)
     y0 = ws[:, W_Y:W_Y + N_OUTPUTS]
     for b in range(n):
-        plant_outputs(ws[b, W_S:W_S + N_STATE], p, waves[b], ws[b, W_CUR], y0[b], True)
+        plant_outputs(ws[b, W_S:W_S + N_STATE], p, waves[b], ws[b, W_CUR], y0[b], True,
+                      NO_EXPANSION)
     ref = ws.copy()
     active = np.ones(n, dtype=np.bool_)
     u1c, u2c = np.full(n, 38.0), np.full(n, 0.02)

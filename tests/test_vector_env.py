@@ -37,6 +37,13 @@ def _assert_same_step(r1, r2, k):
     ({"setpoint": "random"}, 10), ({"action_mode": "residual"}, 2),
     ({"setpoint": "random", "observe_cable": True, "cable": "elastic"}, 10),
     ({"cable": "rigid"}, 10),
+    # the irregular sea's stages from its expansion: widened (expand_seas) and single-row
+    # (start_expansion) alike, through every reset
+    ({"scenario": "irregular_c2", "setpoint": "random"}, 10),
+    ({"scenario": "irregular_c2", "action_mode": "residual", "setpoint": "random",
+      "observe_cable": True, "tension_guard": {"enabled": True, "tension": 10.0},
+      "residual_thrust_range": 30.0, "residual_pitch_range": 0.7,
+      "episode_duration": 4.0, "max_episode_steps": 200}, 24),
     # the guard keeps random corrections from ending episodes: 4 s ones end by the time limit
     ({"action_mode": "residual", "tension_guard": {"enabled": True, "tension": 20.0},
       "episode_duration": 4.0, "max_episode_steps": 200}, 24),

@@ -67,8 +67,9 @@ _N_GUST_SLOTS = 3 * 4  # four gust slots (uavbuoy_gym.wind.MAX_GUSTS)
     P_NODE_B,  # elastic cable's node masses: buoy m_b + m_c/3, UAV m_u + m_c/3, coupling m_c/6
     P_NODE_U,
     P_NODE_C,
-) = range(P_GUST0 + _N_GUST_SLOTS, P_GUST0 + _N_GUST_SLOTS + 7)
-N_PLANT_PARAMS = P_NODE_C + 1
+    P_SEA_EXPANSION,  # 1: the env's control steps take the sea from its expansion
+) = range(P_GUST0 + _N_GUST_SLOTS, P_GUST0 + _N_GUST_SLOTS + 8)
+N_PLANT_PARAMS = P_SEA_EXPANSION + 1
 
 # --- plant state vector ----------------------------------------------------------------
 (
@@ -176,4 +177,5 @@ def pack_plant(p: PlantParams) -> np.ndarray:
     v[P_CABLE_C] = p.cable_damping
     v[P_CABLE_NSUB] = p.cable_substeps
     v[P_NODE_B], v[P_NODE_U], v[P_NODE_C] = p.cable_node_masses
+    v[P_SEA_EXPANSION] = o.sea_expansion
     return v

@@ -183,6 +183,11 @@ class ModelOptions:
     # V-bar(0) = current + first Stokes drift, however the buoy moves with the waves at t = 0;
     # True starts it at the buoy's initial surge velocity, so that e_V(0) = 0 in any wave phase
     setpoint_starts_at_buoy_velocity: bool = True
+    # the env's control steps evaluate a sea of at least 8 components at the elastic cable's
+    # RK4 stages from moments taken once per control step (uavbuoy_gym.sea_expansion: within
+    # 1.3e-12 of the exact sums, 1e-13 in the residual agent's training); False sums every
+    # component at every stage. The closed-loop runner always sums them
+    sea_expansion: bool = True
 
 
 @dataclass(frozen=True, config=STRICT)

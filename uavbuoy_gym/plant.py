@@ -46,6 +46,7 @@ from uavbuoy_gym.layout import (
     P_NODE_U,
     P_PITCH_ZERO0,
     P_RK4,
+    P_SEA_EXPANSION,
     P_TENSION_FD,
     P_TM,
     P_U1_MAX,
@@ -99,11 +100,13 @@ from uavbuoy_gym.layout import (
 )
 from uavbuoy_gym.params import PlantParams
 from uavbuoy_gym.sea import sea_point, surface_elevation
+from uavbuoy_gym.sea_expansion import EXPANSION_SIZE, expand_sea, expanded_sea_point
 from uavbuoy_gym.wind import wind_speed
 
 __all__ = [
     "buoy_start", "derivatives", "elastic_derivatives", "fill_initial_state", "finish_substeps",
-    "initial_lag_output", "initial_state", "plant_advance", "plant_outputs", "settle_cable",
+    "initial_lag_output", "initial_state", "no_expansion", "plant_advance", "plant_outputs",
+    "settle_cable", "start_expansion",
 ]
 
 
@@ -119,8 +122,8 @@ __all__ = [
 _F = types.float64
 _VEC = types.float64[::1]
 _SEA = types.float64[:, ::1]
-_OUTPUTS_SIGNATURE = types.void(_VEC, _VEC, _SEA, _F, _VEC, types.boolean)
-_ADVANCE_SIGNATURE = types.void(_VEC, _VEC, _SEA, _F, _F, _F, _VEC, types.boolean)
+_OUTPUTS_SIGNATURE = types.void(_VEC, _VEC, _SEA, _F, _VEC, types.boolean, _VEC)
+_ADVANCE_SIGNATURE = types.void(_VEC, _VEC, _SEA, _F, _F, _F, _VEC, types.boolean, _VEC)
 
 
 @njit(cache=True, inline="always")
@@ -172,14 +175,17 @@ def derivatives(
 def elastic_derivatives(
     xb: float, zb: float, xu: float, zu: float, xbd: float, zbd: float, xud: float,
     zud: float, th: float, y1: float, y2: float, t: float, first: bool,
-    p: np.ndarray, waves: np.ndarray, current: float,
+    p: np.ndarray, waves: np.ndarray, current: float, expansion: np.ndarray,
 ) -> tuple[float, ...]:
     """:func:`derivatives` for the elastic cable (:mod:`uavbuoy_gym.cable`): the UAV's own
-    position and velocity replace alpha and its rate. Returns ``(x_b'', z_b'', x_u'', z_u'',
-    theta_u'', u1, u2, V_im, A_wt, zeta, v_wx, v_wz, slope, sin theta_b, T, r, r', T_u)``
-    with T the rope's force and T_u the tension at the UAV."""
-    zeta, vwx, vwz, slope, sb, cb, u1, u2, v_im, awt = _buoy_inputs(
-        xb, zb, y1, y2, t, first, p, waves, current)
+    position and velocity replace alpha and its rate, and the sea at the buoy comes from the
+    control step's ``expansion`` where it is usable
+    (:func:`uavbuoy_gym.sea_expansion.expanded_sea_point`). Returns ``(x_b'', z_b'', x_u'',
+    z_u'', theta_u'', u1, u2, V_im, A_wt, zeta, v_wx, v_wz, slope, sin theta_b, T, r, r',
+    T_u)`` with T the rope's force and T_u the tension at the UAV."""
+    zeta, vwx, vwz, slope = expanded_sea_point(expansion, waves, current, xb, zb, t, p[P_H],
+                                               0.5 * p[P_HB], p[P_G])
+    sb, cb, u1, u2, v_im, awt = buoy_terms(zeta, slope, zb, y1, y2, first, p)
     xbdd, zbdd, xudd, zudd, thdd, tension, r, rd, tension_uav = elastic_accelerations(
         xb, zb, xu, zu, xbd, zbd, xud, zud, th, u1, u2, sb, cb, v_im, awt, vwx, vwz, p,
         wind_speed(t, p),
@@ -190,13 +196,14 @@ def elastic_derivatives(
 
 @njit(cache=True, error_model="numpy")
 def _elastic_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
-                     y: np.ndarray, angles: bool) -> None:
+                     y: np.ndarray, angles: bool, expansion: np.ndarray) -> None:
     dt = p[P_DT]
     k = s[S_K]
     t = k * dt
     xu, zu = s[S_XU], s[S_ZU]
     d = elastic_derivatives(s[S_XB], s[S_ZB], xu, zu, s[S_XBD], s[S_ZBD], s[S_XUD], s[S_ZUD],
-                            s[S_TH], s[S_Y1], s[S_Y2], t, k == 0.0, p, waves, current)
+                            s[S_TH], s[S_Y1], s[S_Y2], t, k == 0.0, p, waves, current,
+                            expansion)
     xbdd, zbdd, xudd, zudd = d[0], d[1], d[2], d[3]
     r, rd = d[15], d[16]
     dx, dz = xu - s[S_XB], zu - s[S_ZB]
@@ -232,7 +239,7 @@ def _elastic_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: f
 
 @njit(_OUTPUTS_SIGNATURE, cache=True, error_model="numpy")
 def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
-                  y: np.ndarray, angles: bool) -> None:
+                  y: np.ndarray, angles: bool, expansion: np.ndarray) -> None:
     """Fill ``y`` (layout ``Y_*``) with the algebraic outputs at the state ``s``.
 
     ``angles=True`` fills every output, as each physics step of a trace needs them.
@@ -241,9 +248,13 @@ def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     as it was, for a loop of substeps that needs them only at its end
     (:func:`finish_substeps`): their atan and asin were a few per cent of a step, the
     elevation's sine per wave component more (the env's constraint check takes it between,
-    only where a crest could reach the UAV)."""
+    only where a crest could reach the UAV).
+
+    ``expansion``: the sea's expansion for the control step that contains ``s``
+    (:func:`start_expansion`; :data:`EXPANSION_SIZE` floats), or :func:`no_expansion` for
+    the exact sea. The elastic cable's sea at the buoy comes from it where it is usable."""
     if p[P_CABLE_ELASTIC] > 0.5:
-        _elastic_outputs(s, p, waves, current, y, angles)
+        _elastic_outputs(s, p, waves, current, y, angles, expansion)
         return
     dt = p[P_DT]
     k = s[S_K]
@@ -300,10 +311,10 @@ def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
 
 @njit(cache=True, inline="always")
 def _elastic_rates(x: tuple, y1: float, y2: float, t: float, p: np.ndarray,
-                   waves: np.ndarray, current: float) -> tuple:
+                   waves: np.ndarray, current: float, ex: np.ndarray) -> tuple:
     # x = (x_b, z_b, x_u, z_u, x_b', z_b', x_u', z_u', theta_u, omega_u): its time derivative
     d = elastic_derivatives(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], y1, y2, t,
-                            False, p, waves, current)
+                            False, p, waves, current, ex)
     return (x[4], x[5], x[6], x[7], d[0], d[1], d[2], d[3], x[9], d[4])
 
 
@@ -340,7 +351,7 @@ def _stretched(x: tuple, length: float) -> bool:
 @njit(cache=True, error_model="numpy")
 def _rk4_elastic(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float,
                  y1: float, y2: float, t0: float, p: np.ndarray, waves: np.ndarray,
-                 current: float) -> tuple:
+                 current: float, ex: np.ndarray) -> tuple:
     # one RK4 step of length h from tau after the step start; the rotor lag is exact at
     # every stage time (as in the rigid step)
     tm = p[P_TM]
@@ -348,25 +359,27 @@ def _rk4_elastic(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: flo
     y1h = u1c + (y1 - u1c) * ah
     y2h = u2c + (y2 - u2c) * ah
     t = t0 + tau
-    k2 = _elastic_rates(_axpy(x, 0.5 * h, k1), y1h, y2h, t + 0.5 * h, p, waves, current)
-    k3 = _elastic_rates(_axpy(x, 0.5 * h, k2), y1h, y2h, t + 0.5 * h, p, waves, current)
+    k2 = _elastic_rates(_axpy(x, 0.5 * h, k1), y1h, y2h, t + 0.5 * h, p, waves, current, ex)
+    k3 = _elastic_rates(_axpy(x, 0.5 * h, k2), y1h, y2h, t + 0.5 * h, p, waves, current, ex)
     a1 = exp(-(tau + h) / tm)
     k4 = _elastic_rates(_axpy(x, h, k3), u1c + (y1 - u1c) * a1, u2c + (y2 - u2c) * a1,
-                        t + h, p, waves, current)
+                        t + h, p, waves, current, ex)
     return _rk4_combine(x, h / 6.0, k1, k2, k3, k4)
 
 
 @njit(cache=True, error_model="numpy")
 def _lag_rates(x: tuple, tau: float, u1c: float, u2c: float, y1: float, y2: float,
-               t0: float, p: np.ndarray, waves: np.ndarray, current: float) -> tuple:
+               t0: float, p: np.ndarray, waves: np.ndarray, current: float,
+               ex: np.ndarray) -> tuple:
     a0 = exp(-tau / p[P_TM])
     return _elastic_rates(x, u1c + (y1 - u1c) * a0, u2c + (y2 - u2c) * a0, t0 + tau,
-                          p, waves, current)
+                          p, waves, current, ex)
 
 
 @njit(cache=True, error_model="numpy")
 def _elastic_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
-                     u1c: float, u2c: float, y: np.ndarray, alpha: bool) -> None:
+                     u1c: float, u2c: float, y: np.ndarray, alpha: bool,
+                     ex: np.ndarray) -> None:
     # RK4 over P_CABLE_NSUB substeps (the first stage of the first is the outputs'
     # accelerations); a substep that takes the cable across r = l is redone in CABLE_REFINE
     # pieces
@@ -384,10 +397,11 @@ def _elastic_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: f
             k1 = (x[4], x[5], x[6], x[7], y[Y_XBDD], y[Y_ZBDD], y[Y_XUDD], y[Y_ZUDD], x[9],
                   y[Y_THDD])
         else:
-            k1 = _lag_rates(x, tau, u1c, u2c, y1, y2, t0, p, waves, current)
-        x_new = _rk4_elastic(x, k1, tau, h, u1c, u2c, y1, y2, t0, p, waves, current)
+            k1 = _lag_rates(x, tau, u1c, u2c, y1, y2, t0, p, waves, current, ex)
+        x_new = _rk4_elastic(x, k1, tau, h, u1c, u2c, y1, y2, t0, p, waves, current, ex)
         if _stretched(x_new, length) != _stretched(x, length):
-            x_new = refined_substep(x, k1, tau, h, u1c, u2c, y1, y2, t0, p, waves, current)
+            x_new = refined_substep(x, k1, tau, h, u1c, u2c, y1, y2, t0, p, waves, current,
+                                    ex)
         x = x_new
     store_elastic_state(s, x, alpha)
 
@@ -395,17 +409,17 @@ def _elastic_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: f
 @njit(cache=True, inline="always")
 def refined_substep(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float,
                     y1: float, y2: float, t0: float, p: np.ndarray, waves: np.ndarray,
-                    current: float) -> tuple:
+                    current: float, ex: np.ndarray) -> tuple:
     """The RK4 substep of length h from ``x`` (rates ``k1``) at tau after the step start t0
     that takes the cable across r = l, taken again in CABLE_REFINE pieces; ``y1, y2`` are the
     lag outputs at t0. Inline in the single-state step (a call there cost it 3 %); the
     batched step calls it through a compiled wrapper, one copy for all its envs."""
     hf = h / CABLE_REFINE
-    x_new = _rk4_elastic(x, k1, tau, hf, u1c, u2c, y1, y2, t0, p, waves, current)
+    x_new = _rk4_elastic(x, k1, tau, hf, u1c, u2c, y1, y2, t0, p, waves, current, ex)
     for i in range(1, CABLE_REFINE):
         ti = tau + i * hf
-        ki = _lag_rates(x_new, ti, u1c, u2c, y1, y2, t0, p, waves, current)
-        x_new = _rk4_elastic(x_new, ki, ti, hf, u1c, u2c, y1, y2, t0, p, waves, current)
+        ki = _lag_rates(x_new, ti, u1c, u2c, y1, y2, t0, p, waves, current, ex)
+        x_new = _rk4_elastic(x_new, ki, ti, hf, u1c, u2c, y1, y2, t0, p, waves, current, ex)
     return x_new
 
 
@@ -454,14 +468,16 @@ def _finish_step(s: np.ndarray, p: np.ndarray, u1c: float, u2c: float,
 
 @njit(_ADVANCE_SIGNATURE, cache=True, error_model="numpy")
 def plant_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
-                  u1c: float, u2c: float, y: np.ndarray, angles: bool) -> None:
+                  u1c: float, u2c: float, y: np.ndarray, angles: bool,
+                  expansion: np.ndarray) -> None:
     """Advance ``s`` in place from step k to k+1 under the commands ``u1c`` (N), ``u2c`` (N m).
 
     ``angles=True`` updates the whole state. ``angles=False``: the elastic cable's elevation
     alpha is not updated (its rate is), for a loop of substeps that reads it only at its end
     (:func:`finish_substeps`).
 
-    ``y`` must hold :func:`plant_outputs` of ``s``: its accelerations are the first stage. The
+    ``y`` must hold :func:`plant_outputs` of ``s``: its accelerations are the first stage;
+    ``expansion`` as in :func:`plant_outputs`. The
     rotor lag is solved exactly for a command held over the step,
     y(tau) = u_c + (y_k - u_c) exp(-tau / T_m): at tau = T this is the model's ZOH transfer
     function (spec 2.10), and RK4 reads it at its stage times.
@@ -469,7 +485,7 @@ def plant_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     dt = p[P_DT]
     a = p[P_MOTOR_A]
     if p[P_CABLE_ELASTIC] > 0.5:
-        _elastic_advance(s, p, waves, current, u1c, u2c, y, angles)
+        _elastic_advance(s, p, waves, current, u1c, u2c, y, angles, expansion)
         _finish_step(s, p, u1c, u2c, y)
         return
     xb, zb, al = s[S_XB], s[S_ZB], s[S_AL]
@@ -636,6 +652,25 @@ def _place_uav(s: np.ndarray, xu: float, zu: float, vxu: float, vzu: float, dt: 
     s[S_M1Z] = zu / dt - vzu
     s[S_M2X] = vxu / dt
     s[S_M2Z] = vzu / dt
+
+
+def no_expansion() -> np.ndarray:
+    """An expansion that is off: :func:`plant_outputs` and :func:`plant_advance` then sum
+    every wave component at every stage."""
+    return np.zeros(EXPANSION_SIZE)
+
+
+@njit(cache=True, error_model="numpy")
+def start_expansion(expansion: np.ndarray, s: np.ndarray, p: np.ndarray, waves: np.ndarray,
+                    duration: float) -> None:
+    """The sea's expansion for the control step of ``duration`` (s) that starts at the state
+    ``s``: about its middle, the buoy where its velocity takes it by then
+    (:func:`uavbuoy_gym.sea_expansion.expand_sea`). Off for the rigid cable (whose step sums
+    the sea exactly) and where the parameters' ``P_SEA_EXPANSION`` is off."""
+    half = 0.5 * duration
+    on = (p[P_SEA_EXPANSION] > 0.5) & (p[P_CABLE_ELASTIC] > 0.5)
+    expand_sea(expansion, waves, on, s[S_XB] + s[S_XBD] * half, s[S_ZB] + s[S_ZBD] * half,
+               s[S_K] * p[P_DT] + half, p[P_H], 0.5 * p[P_HB], p[P_G])
 
 
 def new_outputs() -> np.ndarray:

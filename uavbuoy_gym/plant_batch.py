@@ -20,12 +20,19 @@ the loop scalar (the stage's rate loop: 81 ns per env scalar, 24 ns widened). Th
 stage times is taken in a loop of its own: its gust sines, behind a branch, made the widened
 loop look dearer than the scalar one to LLVM's cost model.
 
+A sea of many components is taken at the stages from its expansion about the control step
+(:mod:`uavbuoy_gym.sea_expansion`): :func:`expand_seas` takes every env's moments once per
+control step, in widened loops, into the rows R_EX...; each stage then sums the moments'
+recurrences, and an env whose stage lies outside the expansion's limits takes the exact sums
+(both as :func:`uavbuoy_gym.sea_expansion.expanded_sea_point` does, the same numbers).
+
 The few parts that are not straight-line run per env after the widened loops: a substep whose
 cable crosses r = l is taken again in pieces by the single-state code
-(:func:`uavbuoy_gym.plant.refined_substep`), and the outputs' angles (atan, asin, atan2)
-come from the C library: at every physics step, or with ``angles=False`` (the env's substeps)
-once at the end of its control step (:func:`uavbuoy_gym.plant.finish_substeps`, which also
-takes the surface elevation under the UAV that ``angles=False`` leaves out). The rigid
+(:func:`uavbuoy_gym.plant.refined_substep`, with the env's expansion copied out of the rows),
+and the outputs' angles (atan, asin, atan2) come from the C library: at every physics step,
+or with ``angles=False`` (the env's substeps) only at the last substep of its control step,
+which also takes the surface elevation under the UAV that ``angles=False`` leaves out (the
+same numbers as :func:`uavbuoy_gym.plant.finish_substeps`). The rigid
 cable and forward Euler (the paper's model), and blocks of fewer than :data:`MIN_ROWS` envs,
 take the single-state step env by env: the caller chooses by :func:`widens`, and
 :func:`advance_rows` and :func:`outputs_rows` refuse those blocks.
@@ -34,7 +41,8 @@ Arrays: ``S`` (B, N_STATE) and ``Y`` (B, N_OUTPUTS) are the envs' states and out
 the env workspace), ``waves`` (B, n, WAVE_COLUMNS) their seas, ``current`` (B,) the lumped
 currents; only the rows where ``active`` is set are advanced. ``scratch`` is a flat work array
 of :func:`scratch_size` floats; :func:`prepare_seas` copies the seas into it (transposed, env
-index last) with their crest heights, once for as many steps as the seas stay. B is at most
+index last) with their crest heights, once for as many steps as the seas stay, and turns the
+expansions off; :func:`expand_seas` turns them on for one control step. B is at most
 :data:`BLOCK_WIDTH` for the widened step.
 """
 
@@ -55,16 +63,18 @@ except ImportError:  # a numba without it: llvmlite's reading
         return binding.get_host_cpu_features().flatten()
 
 from uavbuoy_gym.cable import elastic_accelerations_with_friction, elevation_acceleration
-from uavbuoy_gym.elementary import exp, fmin
+from uavbuoy_gym.elementary import exp, fmin, select
 from uavbuoy_gym.hydro import friction_coefficients, friction_speeds
 from uavbuoy_gym.layout import (
     N_OUTPUTS,
     P_CABLE_ELASTIC,
     P_CABLE_NSUB,
     P_DT,
+    P_G,
     P_H,
     P_HB,
     P_L,
+    P_SEA_EXPANSION,
     P_TM,
     S_ALD,
     S_K,
@@ -127,11 +137,26 @@ from uavbuoy_gym.sea import (
     sea_component,
     surface_sine,
 )
+from uavbuoy_gym.sea_expansion import (
+    EXPANSION_SIZE,
+    GROUP,
+    MIN_COMPONENTS,
+    X_CREST,
+    X_H,
+    X_ON,
+    X_T,
+    X_X,
+    expansion_moments,
+    expansion_phasor,
+    expansion_start,
+    expansion_sums,
+    expansion_usable,
+)
 from uavbuoy_gym.wind import wind_speed
 
 __all__ = [
-    "BLOCK_WIDTH", "MIN_ROWS", "advance_rows", "outputs_rows", "prepare_seas", "scratch_size",
-    "widens",
+    "BLOCK_WIDTH", "MIN_ROWS", "advance_rows", "expand_seas", "outputs_rows", "prepare_seas",
+    "scratch_size", "widens",
 ]
 
 
@@ -188,19 +213,33 @@ R_Y2K = R_Y1K + 1
 R_CREST = R_Y2K + 1  # the sea's crest_height per env (m)
 R_CS = R_CREST + 1  # the stage's friction speeds (m/s), then skin-friction coefficients (-)
 R_OUT = R_CS + 2
-R_WAVES = R_OUT + N_OUTPUTS  # component n's column c is row R_WAVES + n WAVE_COLUMNS + c
+# the seas' expansions (sea_expansion: entry j of env b's is row R_EX + j), whether any env's
+# is on, which envs' stage took it, the exact sums of a stage that did not (zeta, v_wx, v_wz,
+# slope), the group of components being added (their WAVE_COLUMNS, then their phasors), and
+# one env's expansion as a vector (for the single-state refined substep)
+R_EX = R_OUT + N_OUTPUTS
+R_EX_ANY = R_EX + EXPANSION_SIZE
+R_EX_OK = R_EX_ANY + 1
+R_EXACT = R_EX_OK + 1
+R_EX_WAVE = R_EXACT + 4
+R_EX_PHASOR = R_EX_WAVE + GROUP * WAVE_COLUMNS
+R_EX_ONE = R_EX_PHASOR + 5 * GROUP
+R_WAVES = R_EX_ONE + -(-EXPANSION_SIZE // _W)  # component n's column c is row
+# R_WAVES + n WAVE_COLUMNS + c
 # offsets of those rows in the flat array
 _X, _XS, _K1, _KS = R_X * _W, R_XS * _W, R_K1 * _W, R_KS * _W
 _ZETA, _VWX, _VWZ, _SLOPE, _HEIGHT = ((R_SEA + i) * _W for i in range(5))
 _T, _WIND, _Y1, _Y2 = R_T * _W, R_WIND * _W, R_Y1 * _W, R_Y2 * _W
 _T0, _Y1K, _Y2K, _CREST, _OUT = R_T0 * _W, R_Y1K * _W, R_Y2K * _W, R_CREST * _W, R_OUT * _W
 _CSX, _CSZ = R_CS * _W, (R_CS + 1) * _W
+_EX, _EX_ANY, _EX_OK, _EXACT = R_EX * _W, R_EX_ANY * _W, R_EX_OK * _W, R_EXACT * _W
+_EX_WAVE, _EX_PHASOR, _EX_ONE = R_EX_WAVE * _W, R_EX_PHASOR * _W, R_EX_ONE * _W
 
 
 @njit(cache=True, inline="always")
 def scratch_size(n_components: int) -> int:
     """Floats of the scratch array of one block, for seas of ``n_components`` components."""
-    return (R_WAVES + n_components * WAVE_COLUMNS) * BLOCK_WIDTH
+    return (R_WAVES + n_components * WAVE_COLUMNS) * _W
 
 
 @njit(cache=True, inline="always")
@@ -252,7 +291,9 @@ def prepare_seas(waves: np.ndarray, p: np.ndarray, w: np.ndarray) -> None:
             o = _wave(n, c)
             for b in range(nb):
                 w[o + b] = waves[b, n, c]
+    w[_EX_ANY] = 0.0
     for b in range(nb):
+        w[_EX + X_ON * _W + b] = 0.0
         w[_CREST + b] = 0.5 * p[P_HB]
     for n in range(waves.shape[1]):
         o = _wave(n, WAVE_AMPLITUDE)
@@ -261,15 +302,15 @@ def prepare_seas(waves: np.ndarray, p: np.ndarray, w: np.ndarray) -> None:
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _sea_at_buoys(w: np.ndarray, xs: int, h_mean: float, current: np.ndarray, nb: int,
-                  n_components: int) -> None:
+def _exact_sea(w: np.ndarray, xs: int, dst: int, h_mean: float, current: np.ndarray, nb: int,
+               n_components: int) -> None:
     # sea_point of every env at its buoy (x in row xs, z in the next) at the times of row
-    # R_T, into the rows R_SEA...: the same additions, component after component
+    # R_T, into the four rows from dst: the same additions, component after component
     for b in range(nb):
-        w[_ZETA + b] = h_mean
-        w[_VWX + b] = current[b]
-        w[_VWZ + b] = 0.0
-        w[_SLOPE + b] = 0.0
+        w[dst + b] = h_mean
+        w[dst + _W + b] = current[b]
+        w[dst + 2 * _W + b] = 0.0
+        w[dst + 3 * _W + b] = 0.0
         w[_HEIGHT + b] = fmin(w[xs + _W + b] - h_mean, w[_CREST + b])
     for n in range(n_components):
         a = _wave(n, WAVE_AMPLITUDE)
@@ -282,10 +323,114 @@ def _sea_at_buoys(w: np.ndarray, xs: int, h_mean: float, current: np.ndarray, nb
             dz, dvx, dvz, dsl = sea_component(
                 _get(w, a + b), _get(w, om + b), _get(w, k + b), _get(w, d + b),
                 _get(w, ph + b), _get(w, st + b), w[xs + b], w[_HEIGHT + b], w[_T + b])
-            w[_ZETA + b] += dz
-            w[_VWX + b] += dvx
-            w[_VWZ + b] += dvz
-            w[_SLOPE + b] += dsl
+            w[dst + b] += dz
+            w[dst + _W + b] += dvx
+            w[dst + 2 * _W + b] += dvz
+            w[dst + 3 * _W + b] += dsl
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _sea_at_buoys(w: np.ndarray, xs: int, p: np.ndarray, current: np.ndarray, nb: int,
+                  n_components: int) -> None:
+    # the sea at every env's buoy into the rows R_SEA...: from its expansion where that is
+    # usable (sea_expansion.expanded_sea_point), else the exact sums
+    h_mean = p[P_H]
+    if w[_EX_ANY] < 0.5:
+        _exact_sea(w, xs, _ZETA, h_mean, current, nb, n_components)
+        return
+    gravity = p[P_G]
+    for b in range(nb):
+        height = fmin(w[xs + _W + b] - h_mean, w[_EX + X_CREST * _W + b])
+        dt = w[_T + b] - w[_EX + X_T * _W + b]
+        dx = w[xs + b] - w[_EX + X_X * _W + b]
+        dh = height - w[_EX + X_H * _W + b]
+        ok = expansion_usable(w, _EX + b, _W, dt, dx, dh)
+        zeta, vx, vz, slope = expansion_sums(w, _EX + b, _W, dt, dx, dh, gravity)
+        w[_ZETA + b] = h_mean + zeta
+        w[_VWX + b] = current[b] + vx
+        w[_VWZ + b] = vz
+        w[_SLOPE + b] = slope
+        w[_EX_OK + b] = select(ok, 1.0, 0.0)
+    # counted in a loop of its own: an integer sum in the loop above left it scalar
+    exact = 0
+    for b in range(nb):
+        exact += w[_EX_OK + b] < 0.5
+    if exact == 0:
+        return
+    _exact_sea(w, xs, _EXACT, h_mean, current, nb, n_components)
+    for b in range(nb):
+        if w[_EX_OK + b] < 0.5:
+            for i in range(4):
+                w[_ZETA + i * _W + b] = w[_EXACT + i * _W + b]
+
+
+@njit(cache=True, error_model="numpy")
+def expand_seas(S: np.ndarray, p: np.ndarray, n_components: int, w: np.ndarray,
+                duration: float) -> None:
+    """:func:`uavbuoy_gym.plant.start_expansion` of every env of a block whose seas
+    :func:`prepare_seas` has copied into ``w``, into its rows R_EX...: the same numbers, in
+    widened loops (a sea of fewer than ``MIN_COMPONENTS`` components, or ``P_SEA_EXPANSION``
+    off, leaves them off)."""
+    nb = S.shape[0]
+    if (p[P_SEA_EXPANSION] < 0.5) | (n_components < MIN_COMPONENTS):
+        return
+    w[_EX_ANY] = 1.0
+    half = 0.5 * duration
+    h_mean = p[P_H]
+    dt = p[P_DT]
+    for b in range(nb):
+        s = S[b]
+        crest = w[_CREST + b]
+        expansion_start(w, _EX + b, _W, True, s[S_K] * dt + half, s[S_XB] + s[S_XBD] * half,
+                        fmin((s[S_ZB] + s[S_ZBD] * half) - h_mean, crest), crest)
+    gravity = p[P_G]
+    for first in range(0, n_components, GROUP):
+        # four components at a time, as expand_sea takes them: their phasors into fixed rows
+        # (zeros past the last component), then their terms of the moments. The components
+        # are first copied into fixed rows: read at run-time offsets in the loop that
+        # stores the phasors, they needed more overlap checks than LLVM makes, and the loop
+        # stayed scalar
+        count = min(GROUP, n_components - first)
+        for c in range(GROUP * WAVE_COLUMNS if count == GROUP else count * WAVE_COLUMNS):
+            o = _wave(first, c)
+            for b in range(nb):
+                _put(w, _EX_WAVE + c * _W + b, _get(w, o + b))
+        _group_phasor(w, 0, count, nb, gravity)
+        _group_phasor(w, 1, count, nb, gravity)
+        _group_phasor(w, 2, count, nb, gravity)
+        _group_phasor(w, 3, count, nb, gravity)
+        v = _EX_PHASOR
+        for b in range(nb):
+            expansion_moments(
+                w, _EX + b, _W, w[v + b], w[v + _W + b], w[v + 2 * _W + b], w[v + 3 * _W + b],
+                w[v + 4 * _W + b], w[v + 5 * _W + b], w[v + 6 * _W + b], w[v + 7 * _W + b],
+                w[v + 8 * _W + b], w[v + 9 * _W + b], w[v + 10 * _W + b], w[v + 11 * _W + b],
+                w[v + 12 * _W + b], w[v + 13 * _W + b], w[v + 14 * _W + b],
+                w[v + 15 * _W + b], w[v + 16 * _W + b], w[v + 17 * _W + b],
+                w[v + 18 * _W + b], w[v + 19 * _W + b])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _group_phasor(w: np.ndarray, j: int, count: int, nb: int, gravity: float) -> None:
+    # expansion_phasor of the group's component j (rows R_EX_WAVE + j WAVE_COLUMNS...) for
+    # every env, into rows R_EX_PHASOR + 5 j...; zeros where the group has no component j
+    c = _EX_WAVE + j * WAVE_COLUMNS * _W
+    v = _EX_PHASOR + 5 * j * _W
+    if j >= count:
+        for i in range(5):
+            for b in range(nb):
+                w[v + i * _W + b] = 0.0
+        return
+    for b in range(nb):
+        ar, ai, br, bi, dom = expansion_phasor(
+            w, _EX + b, _W, w[c + WAVE_AMPLITUDE * _W + b], w[c + WAVE_OMEGA * _W + b],
+            w[c + WAVE_K * _W + b], w[c + WAVE_DIRECTION * _W + b],
+            w[c + WAVE_PHASE * _W + b], w[c + WAVE_STOKES * _W + b], gravity)
+        w[v + b] = ar
+        w[v + _W + b] = ai
+        w[v + 2 * _W + b] = br
+        w[v + 3 * _W + b] = bi
+        w[v + 4 * _W + b] = dom
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -298,7 +443,7 @@ def _rates(w: np.ndarray, p: np.ndarray, current: np.ndarray, nb: int,
     square roots)."""
     for b in range(nb):
         w[_WIND + b] = wind_speed(w[_T + b], p)
-    _sea_at_buoys(w, _XS, p[P_H], current, nb, n_components)
+    _sea_at_buoys(w, _XS, p, current, nb, n_components)
     _skin_friction(w, _XS, p, nb, False)
     for b in range(nb):
         sb, cb, u1, u2, v_im, awt = buoy_terms(w[_ZETA + b], w[_SLOPE + b], w[_XS + _W + b],
@@ -449,8 +594,11 @@ def _elastic_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray
             old = _column(w, _X, b)
             new = _column(w, _XS, b)
             if _stretched(new, length) != _stretched(old, length):
+                for i in range(EXPANSION_SIZE):
+                    w[_EX_ONE + i] = w[_EX + i * _W + b]
                 new = _refined(old, _column(w, _K1, b), tau, h, u1c[b], u2c[b], w[_Y1K + b],
-                               w[_Y2K + b], w[_T0 + b], p, waves[b], current[b])
+                               w[_Y2K + b], w[_T0 + b], p, waves[b], current[b],
+                               w[_EX_ONE:_EX_ONE + EXPANSION_SIZE])
             for i in range(_NX):
                 w[_X + i * _W + b] = new[i]
     for b in range(nb):
@@ -462,9 +610,10 @@ def _elastic_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, waves: np.ndarray
 
 @njit(cache=True, error_model="numpy")
 def _refined(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float, y1: float,
-             y2: float, t0: float, p: np.ndarray, waves: np.ndarray, current: float) -> tuple:
+             y2: float, t0: float, p: np.ndarray, waves: np.ndarray, current: float,
+             ex: np.ndarray) -> tuple:
     # plant.refined_substep, compiled once here rather than inlined into the env loop
-    return refined_substep(x, k1, tau, h, u1c, u2c, y1, y2, t0, p, waves, current)
+    return refined_substep(x, k1, tau, h, u1c, u2c, y1, y2, t0, p, waves, current, ex)
 
 
 # advance_rows and outputs_rows are compiled for these types only (``angles`` a run-time
@@ -518,7 +667,7 @@ def _elastic_outputs_rows(S: np.ndarray, Y: np.ndarray, p: np.ndarray, n_compone
         w[zeta_u + b] = h_mean
     for b in range(nb):
         w[_WIND + b] = wind_speed(w[_T + b], p)
-    _sea_at_buoys(w, _X, h_mean, current, nb, n_components)
+    _sea_at_buoys(w, _X, p, current, nb, n_components)
     for n in range(n_components if angles else 0):  # surface_elevation under each UAV
         a = _wave(n, WAVE_AMPLITUDE)
         om = _wave(n, WAVE_OMEGA)

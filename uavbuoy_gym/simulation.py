@@ -50,6 +50,7 @@ from uavbuoy_gym.layout import (
 from uavbuoy_gym.measurements import N_MEAS, measure
 from uavbuoy_gym.plant import initial_state, plant_advance, plant_outputs, settle_cable
 from uavbuoy_gym.scenario import Scenario
+from uavbuoy_gym.sea_expansion import EXPANSION_SIZE
 from uavbuoy_gym.setpoint import setpoint_rate, setpoint_value
 
 __all__ = ["Trace", "simulate"]
@@ -70,8 +71,11 @@ def _run(law, gains, cstate, s, p, waves, current, sp, sp_offset, sp_tau, zu_ref
     m = np.zeros(N_MEAS)
     out = np.zeros(N_LAW_OUT)
     ps = np.zeros(N_PITCH_STATE)
+    # the exact sea at every stage: the runner's control law acts at every physics step, and
+    # a trace is the reference the envs' expansion is checked against
+    ex = np.zeros(EXPANSION_SIZE)
     for k in range(n_steps + 1):
-        plant_outputs(s, p, waves, current, y, True)
+        plant_outputs(s, p, waves, current, y, True, ex)
         t = y[Y_TIME]
         v_bar = setpoint_value(t, sp, sp_offset, sp_tau)
         measure(s, y, p, current, v_bar, setpoint_rate(t, sp, sp_tau), zu_ref, m)
@@ -84,7 +88,7 @@ def _run(law, gains, cstate, s, p, waves, current, sp, sp_offset, sp_tau, zu_ref
         row[LOG_U2C] = u2c
         row[LOG_VBAR] = v_bar
         if k < n_steps:
-            plant_advance(s, p, waves, current, out[0], u2c, y, True)
+            plant_advance(s, p, waves, current, out[0], u2c, y, True, ex)
 
 
 @dataclass(frozen=True)

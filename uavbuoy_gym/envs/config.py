@@ -123,6 +123,10 @@ class EnvConfig:
     # cable model (ModelOptions.cable): "rigid" (r = l, the paper) or "elastic" (slack-capable,
     # uavbuoy_gym.cable; needs the rk4 integrator); None: the profile's
     cable: Literal["rigid", "elastic"] | None = None
+    # ModelOptions.sea_expansion: the elastic cable's stages take a sea of 8 or more
+    # components from its moments about each control step (uavbuoy_gym.sea_expansion, within
+    # 1.3e-12 of the exact sums); False sums every component at every stage
+    sea_expansion: bool = True
     control_frequency: Positive = 50.0  # agent steps per second (Hz)
     episode_duration: Positive | None = 60.0  # (s); None: the scenario's duration
     action_mode: Literal["thrust_pitch", "thrust_torque", "residual"] = "thrust_pitch"
@@ -204,4 +208,6 @@ def resolve_scenario(cfg: EnvConfig) -> Scenario:
         except ValidationError as exc:
             why = "; ".join(e["msg"].removeprefix("Value error, ") for e in exc.errors())
             raise ConfigError(f"cable: {cfg.cable!r} is not possible here: {why}") from None
+    if cfg.sea_expansion != sc.plant.options.sea_expansion:
+        sc = dataclasses.replace(sc, plant=sc.plant.with_options(sea_expansion=cfg.sea_expansion))
     return sc

@@ -88,16 +88,19 @@ from uavbuoy_gym.plant import (
     plant_advance,
     plant_outputs,
     settle_cable,
+    start_expansion,
 )
 from uavbuoy_gym.plant_batch import (
     BLOCK_WIDTH,
     advance_rows,
+    expand_seas,
     outputs_rows,
     prepare_seas,
     scratch_size,
     widens,
 )
 from uavbuoy_gym.sea import WAVE_COLUMNS, crest_height, surface_elevation
+from uavbuoy_gym.sea_expansion import EXPANSION_SIZE, X_ON
 from uavbuoy_gym.setpoint import setpoint_rate_sum, setpoint_sum, write_jumps
 
 # --- workspace row -----------------------------------------------------------------------
@@ -131,7 +134,8 @@ W_ZREF = W_CUR + 1  # UAV height reference above the mean level (m)
 W_SPOFF = W_ZREF + 1  # setpoint offset (m/s)
 W_REF = W_SPOFF + 1  # residual mode: the reference policy's thrust (N) and pitch (rad) commands
 W_CMD = W_REF + 2  # the commands applied in the last step (N; rad or N m)
-W_SP = W_CMD + 2  # setpoint (time, jump) pairs follow
+W_EX = W_CMD + 2  # the control step's sea expansion (the single-state step's; EXPANSION_SIZE)
+W_SP = W_EX + EXPANSION_SIZE  # setpoint (time, jump) pairs follow
 
 
 def workspace_width(n_segments: int) -> int:
@@ -434,8 +438,10 @@ def reset_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, obs: np.ndarr
         acc[A_MIN_T] = np.inf
         acc[A_MAX_T] = -np.inf
         acc[A_MIN_IMM] = np.inf
+        ex = row[W_EX:W_EX + EXPANSION_SIZE]
+        ex[X_ON] = 0.0  # the exact sea at an episode's start
         plant_outputs(row[W_S:W_S + N_STATE], p, waves[b], row[W_CUR], row[W_Y:W_Y + N_OUTPUTS],
-                      True)
+                      True, ex)
         _accumulate(row, cfg, p)
         _observe(row, cfg, waves[b], obs[b])
         out[b, :] = 0.0
@@ -574,10 +580,13 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.nd
     u1_sum = 0.0
     failed = False
     top = _crest_top(waves, p)
-    for _ in range(int(cfg[E_NSUB])):
+    nsub = int(cfg[E_NSUB])
+    ex = row[W_EX:W_EX + EXPANSION_SIZE]
+    start_expansion(ex, s, p, waves, nsub * p[P_DT])
+    for _ in range(nsub):
         u2c = _torque_command(row, cfg, g)
-        plant_advance(s, p, waves, cur, row[W_CMD], u2c, y, False)
-        plant_outputs(s, p, waves, cur, y, False)
+        plant_advance(s, p, waves, cur, row[W_CMD], u2c, y, False, ex)
+        plant_outputs(s, p, waves, cur, y, False, ex)
         if not (all_finite(s) and all_finite(y)):
             failed = True
             break
@@ -611,7 +620,10 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
     """One control step of the rows of ``ws`` where ``mask`` is set (actions finite), with the
     widened plant step's ``scratch`` (:func:`uavbuoy_gym.plant_batch.scratch_size` floats).
 
-    The physics substeps go through :mod:`uavbuoy_gym.plant_batch`, all rows at a time; the
+    The physics substeps go through :mod:`uavbuoy_gym.plant_batch`, all rows at a time, the
+    sea at their stages from its expansion about the control step where the sea has enough
+    components (:func:`uavbuoy_gym.plant_batch.expand_seas`, as :func:`_step_row` takes
+    :func:`uavbuoy_gym.plant.start_expansion`); the
     pitch loop, the running metrics and the constraint margins are taken row by row between
     them (:func:`_torque_command`, :func:`_sample`, as in :func:`_step_row`). A row whose state
     stops being finite leaves the substep loop (numerical failure)."""
@@ -629,6 +641,7 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
     u2c = work[2 * nb:3 * nb]
     track = work[3 * nb:_WORK_ROWS * nb].reshape((7, nb))
     prepare_seas(waves, p, scratch)
+    expand_seas(S, p, waves.shape[1], scratch, nsub * p[P_DT])
     active = flags[0:nb]
     failed = flags[nb:2 * nb]
     for b in range(nb):
@@ -641,13 +654,19 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
             track[4, b] = Y[b, Y_U1]
             track[5, b] = 0.0
             track[6, b] = _crest_top(waves[b], p)
-    for _ in range(nsub):
+    for i in range(nsub):
+        # the last substep takes what the others leave out (the angles and the surface under
+        # each UAV, widened): finish_substeps, row by row, only for the rows that left the
+        # loop before it
+        last = i == nsub - 1
         for b in range(nb):
+            if last and mask[b] and failed[b]:
+                finish_substeps(S[b], p, waves[b], Y[b])
             if active[b]:
                 u1c[b] = ws[b, W_CMD]
                 u2c[b] = _torque_command(ws[b], cfg, g)
-        advance_rows(S, Y, p, waves, cur, u1c, u2c, active, scratch, False)
-        outputs_rows(S, Y, p, waves, cur, active, scratch, False)
+        advance_rows(S, Y, p, waves, cur, u1c, u2c, active, scratch, last)
+        outputs_rows(S, Y, p, waves, cur, active, scratch, last)
         for b in range(nb):
             if not active[b]:
                 continue
@@ -661,7 +680,6 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
                                     track[5, b])
     for b in range(nb):
         if mask[b]:
-            finish_substeps(S[b], p, waves[b], Y[b])
             _finish_row(ws[b], cfg, waves[b], actions[b], obs[b], out[b], failed[b],
                         track[0, b], track[1, b], track[2, b], track[3, b], track[5, b])
 
