@@ -100,7 +100,7 @@ from uavbuoy_gym.layout import (
 )
 from uavbuoy_gym.params import PlantParams
 from uavbuoy_gym.sea import sea_point, surface_elevation
-from uavbuoy_gym.sea_expansion import EXPANSION_SIZE, expand_sea, expanded_sea_point
+from uavbuoy_gym.sea_expansion import EXPANSION_SIZE, X_ON, expand_sea, sea_at
 from uavbuoy_gym.wind import wind_speed
 
 __all__ = [
@@ -175,16 +175,16 @@ def derivatives(
 def elastic_derivatives(
     xb: float, zb: float, xu: float, zu: float, xbd: float, zbd: float, xud: float,
     zud: float, th: float, y1: float, y2: float, t: float, first: bool,
-    p: np.ndarray, waves: np.ndarray, current: float, expansion: np.ndarray,
+    p: np.ndarray, waves: np.ndarray, current: float, expansion: np.ndarray | None,
 ) -> tuple[float, ...]:
     """:func:`derivatives` for the elastic cable (:mod:`uavbuoy_gym.cable`): the UAV's own
     position and velocity replace alpha and its rate, and the sea at the buoy comes from the
-    control step's ``expansion`` where it is usable
-    (:func:`uavbuoy_gym.sea_expansion.expanded_sea_point`). Returns ``(x_b'', z_b'', x_u'',
+    control step's ``expansion`` where it is usable (None: the exact sea,
+    :func:`uavbuoy_gym.sea_expansion.sea_at`). Returns ``(x_b'', z_b'', x_u'',
     z_u'', theta_u'', u1, u2, V_im, A_wt, zeta, v_wx, v_wz, slope, sin theta_b, T, r, r',
     T_u)`` with T the rope's force and T_u the tension at the UAV."""
-    zeta, vwx, vwz, slope = expanded_sea_point(expansion, waves, current, xb, zb, t, p[P_H],
-                                               0.5 * p[P_HB], p[P_G])
+    zeta, vwx, vwz, slope = sea_at(expansion, waves, current, xb, zb, t, p[P_H],
+                                   0.5 * p[P_HB], p[P_G])
     sb, cb, u1, u2, v_im, awt = buoy_terms(zeta, slope, zb, y1, y2, first, p)
     xbdd, zbdd, xudd, zudd, thdd, tension, r, rd, tension_uav = elastic_accelerations(
         xb, zb, xu, zu, xbd, zbd, xud, zud, th, u1, u2, sb, cb, v_im, awt, vwx, vwz, p,
@@ -196,7 +196,7 @@ def elastic_derivatives(
 
 @njit(cache=True, error_model="numpy")
 def _elastic_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
-                     y: np.ndarray, angles: bool, expansion: np.ndarray) -> None:
+                     y: np.ndarray, angles: bool, expansion: np.ndarray | None) -> None:
     dt = p[P_DT]
     k = s[S_K]
     t = k * dt
@@ -254,7 +254,11 @@ def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     (:func:`start_expansion`; :data:`EXPANSION_SIZE` floats), or :func:`no_expansion` for
     the exact sea. The elastic cable's sea at the buoy comes from it where it is usable."""
     if p[P_CABLE_ELASTIC] > 0.5:
-        _elastic_outputs(s, p, waves, current, y, angles, expansion)
+        # compiled once for each: the exact sea's stages without the expansion's branch
+        if expansion[X_ON] > 0.5:
+            _elastic_outputs(s, p, waves, current, y, angles, expansion)
+        else:
+            _elastic_outputs(s, p, waves, current, y, angles, None)
         return
     dt = p[P_DT]
     k = s[S_K]
@@ -311,7 +315,7 @@ def plant_outputs(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
 
 @njit(cache=True, inline="always")
 def _elastic_rates(x: tuple, y1: float, y2: float, t: float, p: np.ndarray,
-                   waves: np.ndarray, current: float, ex: np.ndarray) -> tuple:
+                   waves: np.ndarray, current: float, ex: np.ndarray | None) -> tuple:
     # x = (x_b, z_b, x_u, z_u, x_b', z_b', x_u', z_u', theta_u, omega_u): its time derivative
     d = elastic_derivatives(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], y1, y2, t,
                             False, p, waves, current, ex)
@@ -351,7 +355,7 @@ def _stretched(x: tuple, length: float) -> bool:
 @njit(cache=True, error_model="numpy")
 def _rk4_elastic(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float,
                  y1: float, y2: float, t0: float, p: np.ndarray, waves: np.ndarray,
-                 current: float, ex: np.ndarray) -> tuple:
+                 current: float, ex: np.ndarray | None) -> tuple:
     # one RK4 step of length h from tau after the step start; the rotor lag is exact at
     # every stage time (as in the rigid step)
     tm = p[P_TM]
@@ -370,7 +374,7 @@ def _rk4_elastic(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: flo
 @njit(cache=True, error_model="numpy")
 def _lag_rates(x: tuple, tau: float, u1c: float, u2c: float, y1: float, y2: float,
                t0: float, p: np.ndarray, waves: np.ndarray, current: float,
-               ex: np.ndarray) -> tuple:
+               ex: np.ndarray | None) -> tuple:
     a0 = exp(-tau / p[P_TM])
     return _elastic_rates(x, u1c + (y1 - u1c) * a0, u2c + (y2 - u2c) * a0, t0 + tau,
                           p, waves, current, ex)
@@ -379,7 +383,7 @@ def _lag_rates(x: tuple, tau: float, u1c: float, u2c: float, y1: float, y2: floa
 @njit(cache=True, error_model="numpy")
 def _elastic_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: float,
                      u1c: float, u2c: float, y: np.ndarray, alpha: bool,
-                     ex: np.ndarray) -> None:
+                     ex: np.ndarray | None) -> None:
     # RK4 over P_CABLE_NSUB substeps (the first stage of the first is the outputs'
     # accelerations); a substep that takes the cable across r = l is redone in CABLE_REFINE
     # pieces
@@ -409,7 +413,7 @@ def _elastic_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: f
 @njit(cache=True, inline="always")
 def refined_substep(x: tuple, k1: tuple, tau: float, h: float, u1c: float, u2c: float,
                     y1: float, y2: float, t0: float, p: np.ndarray, waves: np.ndarray,
-                    current: float, ex: np.ndarray) -> tuple:
+                    current: float, ex: np.ndarray | None) -> tuple:
     """The RK4 substep of length h from ``x`` (rates ``k1``) at tau after the step start t0
     that takes the cable across r = l, taken again in CABLE_REFINE pieces; ``y1, y2`` are the
     lag outputs at t0. Inline in the single-state step (a call there cost it 3 %); the
@@ -485,7 +489,10 @@ def plant_advance(s: np.ndarray, p: np.ndarray, waves: np.ndarray, current: floa
     dt = p[P_DT]
     a = p[P_MOTOR_A]
     if p[P_CABLE_ELASTIC] > 0.5:
-        _elastic_advance(s, p, waves, current, u1c, u2c, y, angles, expansion)
+        if expansion[X_ON] > 0.5:  # as in plant_outputs
+            _elastic_advance(s, p, waves, current, u1c, u2c, y, angles, expansion)
+        else:
+            _elastic_advance(s, p, waves, current, u1c, u2c, y, angles, None)
         _finish_step(s, p, u1c, u2c, y)
         return
     xb, zb, al = s[S_XB], s[S_ZB], s[S_AL]

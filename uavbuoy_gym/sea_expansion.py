@@ -47,7 +47,8 @@ the same order.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from uavbuoy_gym.elementary import exp, fmax, fmin, select, sincos
 from uavbuoy_gym.sea import (
@@ -65,7 +66,7 @@ from uavbuoy_gym.sea import (
 __all__ = [
     "DISPLACEMENT_LIMIT", "EXPANSION_SIZE", "MIN_COMPONENTS", "ORDER", "PHASE_LIMIT",
     "expand_sea", "expanded_sea_point", "expansion_moments", "expansion_phasor",
-    "expansion_start", "expansion_sums", "expansion_usable",
+    "expansion_start", "expansion_sums", "expansion_usable", "sea_at",
 ]
 
 #: the highest power of d omega kept (the recurrences' length)
@@ -279,11 +280,49 @@ def expanded_sea_point(m: np.ndarray, waves: np.ndarray, current: float, x: floa
     """:func:`uavbuoy_gym.sea.sea_point` at ``x`` (m), ``z`` (m), ``t`` (s) from one env's
     expansion ``m`` where :func:`expansion_usable` holds there, else the exact sum."""
     if m[X_ON] > 0.5:
-        height = fmin(z - mean_level, m[X_CREST])
-        dt = t - m[X_T]
-        dx = x - m[X_X]
-        dh = height - m[X_H]
-        if expansion_usable(m, 0, 1, dt, dx, dh):
-            zeta, vx, vz, slope = expansion_sums(m, 0, 1, dt, dx, dh, gravity)
+        ok, zeta, vx, vz, slope = _from_expansion(m, x, z, t, mean_level, gravity)
+        if ok:
             return mean_level + zeta, current + vx, vz, slope
     return sea_point(waves, current, x, z, t, mean_level, clearance)
+
+
+@njit(cache=True, error_model="numpy")
+def _from_expansion(m: np.ndarray, x: float, z: float, t: float, mean_level: float,
+                    gravity: float) -> tuple[bool, float, float, float, float]:
+    # expanded_sea_point's sums from the expansion, and whether they hold there. A call, not
+    # inline: the single-state step evaluates the sea at five call sites, and the unrolled
+    # sums at each made its code so much larger that the single env's step, of a sea that
+    # never takes them, slowed by a tenth
+    height = fmin(z - mean_level, m[X_CREST])
+    dt = t - m[X_T]
+    dx = x - m[X_X]
+    dh = height - m[X_H]
+    zeta, vx, vz, slope = expansion_sums(m, 0, 1, dt, dx, dh, gravity)
+    return expansion_usable(m, 0, 1, dt, dx, dh), zeta, vx, vz, slope
+
+
+def sea_at(expansion: np.ndarray | None, waves: np.ndarray, current: float, x: float, z: float,
+           t: float, mean_level: float, clearance: float,
+           gravity: float) -> tuple[float, float, float, float]:
+    """:func:`expanded_sea_point`, or with ``expansion=None`` :func:`uavbuoy_gym.sea.sea_point`
+    itself. In compiled code the choice is the argument's type, made when the caller is
+    compiled: the single-state step compiles its stages once for each (``plant``), so that a
+    sea that does not take the expansion has stages without its branch (with it, the single
+    env's step of the two-component sea took 4 % longer)."""
+    if expansion is None:
+        return sea_point(waves, current, x, z, t, mean_level, clearance)
+    return expanded_sea_point(expansion, waves, current, x, z, t, mean_level, clearance,
+                              gravity)
+
+
+@overload(sea_at, inline="always")
+def _sea_at(expansion, waves, current, x, z, t, mean_level, clearance, gravity):
+    if isinstance(expansion, types.NoneType):
+        def exact(expansion, waves, current, x, z, t, mean_level, clearance, gravity):
+            return sea_point(waves, current, x, z, t, mean_level, clearance)
+        return exact
+
+    def expanded(expansion, waves, current, x, z, t, mean_level, clearance, gravity):
+        return expanded_sea_point(expansion, waves, current, x, z, t, mean_level, clearance,
+                                  gravity)
+    return expanded
