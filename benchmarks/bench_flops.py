@@ -162,15 +162,16 @@ def dynamic_count() -> tuple[collections.Counter[str], int]:
     return collections.Counter(COUNTS), waves.shape[0]
 
 
-# the exact sea: the count is of the paper's physics step, the closed-loop runner's
+# the exact sea: the count is of the paper's physics step, the closed-loop runner's (passed as an
+# argument: a global array is a read-only constant in compiled code, not plant_advance's type)
 _NO_EXPANSION = plant.no_expansion()
 
 
 @njit
-def _physics_steps(n, s, p, waves, cur, y):
+def _physics_steps(n, s, p, waves, cur, y, ex):
     for _ in range(n):
-        plant.plant_advance(s, p, waves, cur, 30.0, 0.0, y, True, _NO_EXPANSION)
-        plant.plant_outputs(s, p, waves, cur, y, True, _NO_EXPANSION)
+        plant.plant_advance(s, p, waves, cur, 30.0, 0.0, y, True, ex)
+        plant.plant_outputs(s, p, waves, cur, y, True, ex)
 
 
 _IR_OPS = ("fadd", "fsub", "fmul", "fdiv", "fneg")
@@ -181,7 +182,7 @@ def static_count() -> dict[str, float]:
     """Operation counts from the optimised LLVM IR of the compiled step (see the docstring)."""
     if not _physics_steps.signatures:
         s, p, waves, cur, y = env_arrays()
-        _physics_steps(1, s, p, waves, cur, y)
+        _physics_steps(1, s, p, waves, cur, y, _NO_EXPANSION)
     ir = _physics_steps.inspect_llvm(_physics_steps.signatures[0])
     funcs = {}
     for m in re.finditer(r"^define [^@]*@([\w.$]+)\(.*?^}", ir, re.S | re.M):
@@ -231,13 +232,13 @@ def kernel_rate(seconds: float) -> float:
     """Physics steps per second of the compiled step alone, one core."""
     s, p, waves, cur, y = env_arrays()
     s0 = s.copy()
-    _physics_steps(10, s, p, waves, cur, y)
+    _physics_steps(10, s, p, waves, cur, y, _NO_EXPANSION)
     best = 0.0
     t_end = time.perf_counter() + seconds
     while time.perf_counter() < t_end:
         s[:] = s0
         t = time.perf_counter()
-        _physics_steps(20000, s, p, waves, cur, y)
+        _physics_steps(20000, s, p, waves, cur, y, _NO_EXPANSION)
         best = max(best, 20000 / (time.perf_counter() - t))
     return best
 
