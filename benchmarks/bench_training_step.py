@@ -65,7 +65,7 @@ def time_parts(config: str, n_envs: int, rounds: int, steps: int) -> dict[str, l
 
     def kernel() -> None:
         venv._set_actions(actions)
-        venv._kernel(*venv._step_all)
+        venv._kernel(*venv._step_all, venv._no_actions)
 
     def step_wait() -> None:
         adapter.step_async(actions)

@@ -117,6 +117,9 @@ def test_vector_bad_input():
     venv.reset(seed=0)
     with pytest.raises(ValueError, match=r"actions\[1\] contains NaN"):
         venv.step(np.array([[0.0, 0.0], [np.nan, 0.0]]))
+    # float32 actions, which the kernel copies itself, are checked the same way
+    with pytest.raises(ValueError, match=r"actions\[0\] contains NaN or inf: \[inf, 0.0\]"):
+        venv.step(np.array([[np.inf, 0.0], [0.0, 0.0]], dtype=np.float32))
     # no broadcasting: one env's action, or one number, for all is a mistake
     for bad in (np.zeros((3, 2)), np.zeros(2), np.zeros((1, 2)), 0.5, [[0.0, 0.0, 0.0]] * 2,
                 [[0.0, 0.0], [0.0]]):
@@ -133,6 +136,32 @@ def test_vector_bad_input():
         UAVBuoyVectorEnv(0)
     with pytest.raises(ConfigError, match="contol_frequency: unknown option"):
         UAVBuoyVectorEnv(2, contol_frequency=50)
+
+
+def test_float32_actions_in_every_layout_step_as_float64_ones():
+    """Float32 actions (SB3's; the kernel copies C-contiguous ones itself) and other layouts
+    of them (a transposed copy's view, a strided slice, read-only, float64, nested lists)
+    step exactly as the float64 array of the same values, through autoresets."""
+    n = 8
+    rng = np.random.default_rng(5)
+    actions = np.clip(rng.normal([-0.45, 0.0], [0.3, 0.4], (60, n, 2)), -1, 1).astype(np.float32)
+    wide = np.zeros((n, 4), dtype=np.float32)
+
+    def layouts(a):
+        ro = a.copy()
+        ro.flags.writeable = False
+        wide[:, ::2] = a
+        return [a, np.ascontiguousarray(a.T).T, wide[:, ::2], ro, a.tolist()]
+
+    ref = UAVBuoyVectorEnv(n, threads=False, episode_duration=0.4, max_episode_steps=20)
+    envs = [UAVBuoyVectorEnv(n, threads=False, episode_duration=0.4, max_episode_steps=20)
+            for _ in layouts(actions[0])]
+    for env in (ref, *envs):
+        env.reset(seed=3)
+    for k in range(actions.shape[0]):
+        want = ref.step(actions[k].astype(np.float64))
+        for env, a in zip(envs, layouts(actions[k]), strict=True):
+            _assert_same_step(env.step(a), want, k)
 
 
 def test_step_arrays_and_the_outputs_table_give_what_step_gives():

@@ -871,18 +871,31 @@ def step_packed(buf: np.ndarray, cfg: np.ndarray) -> int:
     return int(out[0, O_TERMINATED] > 0.5 or out[0, O_TRUNCATED] > 0.5)
 
 
+@njit(cache=True, inline="always")
+def _take_actions(actions: np.ndarray, src: np.ndarray) -> None:
+    # the caller's float32 actions (n, 2) into the packed ones; an empty src: already there
+    if src.shape[0] == actions.shape[0]:
+        for b in range(actions.shape[0]):
+            actions[b, 0] = src[b, 0]
+            actions[b, 1] = src[b, 1]
+
+
 @njit(cache=True, error_model="numpy")
 def step_rows_packed(buf: np.ndarray, bools: np.ndarray, cfg: np.ndarray,
-                     scratch: np.ndarray) -> int:
+                     scratch: np.ndarray, src: np.ndarray) -> int:
     """:func:`step_rows` of n envs whose float arrays are packed in ``buf``
     (:func:`packed_offsets`) and whose mask and flags are ``bools`` (n then 2 n entries), in
     the widened plant step's ``scratch``: ``ended``, or ``-1 - bad`` if row ``bad``'s action
-    is not finite (nothing stepped).
+    is not finite (nothing stepped). ``src``: the actions as float32 (n, 2), copied into the
+    buffer's first, or an empty float32 (0, 2) where the buffer holds them already.
 
     In a training loop the step runs from caches the learner's update has emptied, and there
-    unboxing nine arrays was most of the kernel call's fixed cost."""
+    unboxing nine arrays was most of the kernel call's fixed cost; numpy's cast of SB3's
+    float32 actions into the buffer took 5 us of a PPO step's 86 (ppo_residual.yaml,
+    8 envs), more than this copy and one more array to unbox."""
     n = bools.shape[0] // 3
     out, actions, obs, ws, work, waves = _unpack(buf, cfg, n)
+    _take_actions(actions, src)
     bad, ended = step_rows(ws, cfg, waves, actions, obs, out, bools[:n], work, bools[n:],
                            scratch)
     return ended if bad < 0 else -1 - bad
@@ -890,10 +903,11 @@ def step_rows_packed(buf: np.ndarray, bools: np.ndarray, cfg: np.ndarray,
 
 @njit(cache=True, error_model="numpy")
 def step_rows_packed_parallel(buf: np.ndarray, bools: np.ndarray, cfg: np.ndarray,
-                              nblocks: int) -> int:
+                              nblocks: int, src: np.ndarray) -> int:
     """:func:`step_rows_packed` by :func:`step_rows_parallel`."""
     n = bools.shape[0] // 3
     out, actions, obs, ws, work, waves = _unpack(buf, cfg, n)
+    _take_actions(actions, src)
     bad, ended = step_rows_parallel(ws, cfg, waves, actions, obs, out, bools[:n], work,
                                     bools[n:], nblocks)
     return ended if bad < 0 else -1 - bad

@@ -38,6 +38,8 @@ PARALLEL_THRESHOLD = 2
 _INFO_COLUMN = {key: core.O_COST + i for i, key in enumerate(core.INFO_KEYS)}
 #: the "_key" entries of the infos (Gymnasium's dict-of-arrays convention)
 _MASK_KEYS = tuple(f"_{key}" for key in core.INFO_KEYS)
+# the actions' dtype the kernel copies itself (a builtin dtype is one object)
+_FLOAT32 = np.dtype(np.float32)
 
 
 class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
@@ -51,7 +53,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012
     _BOUND = ("_out", "_act", "_obs", "_ws", "_waves", "_mask", "outputs", "_step_all",
-              "_kernel", "_ref_update")
+              "_no_actions", "_kernel", "_ref_update")
 
     def __init__(self, num_envs: int, config: str | None = None, render_mode: str | None = None,
                  threads: bool | None = None, max_episode_steps: int | None = None,
@@ -126,9 +128,12 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         self.outputs = self._out
         self._step_all = (self._buf, self._bools, self._cfg_vec,
                           *((self._blocks,) if self._blocks else (self._scratch,)))
+        # the kernel's last argument: float32 actions that it copies in itself, or this
+        # (the buffer holds them already; _kernel_actions)
+        self._no_actions = np.zeros((0, 2), dtype=np.float32)
         self._kernel = core.bind(
             core.step_rows_packed_parallel if self._blocks else core.step_rows_packed,
-            self._step_all)
+            (*self._step_all, self._no_actions))
         # the usual step's reference update of every env, bound to these arrays
         # (reference.bind_update)
         self._ref_update = None if self._reference is None else bind_update(
@@ -219,8 +224,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         # no env restarts in this step, and usually none ends: the step of same-step
         # autoreset adapters, which restart the envs themselves, in the fewest Python
         # operations and calls (in a training loop each runs from cold caches)
-        self._set_actions(actions)
-        ended = self._kernel(*self._step_all)
+        ended = self._kernel(*self._step_all, self._kernel_actions(actions))
         self.n_ended = ended
         if ended:
             return self._step_outcome(ended, reward_dtype)
@@ -241,10 +245,10 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
             # failure (0/0 in the cable direction)
             raise RuntimeError("call reset() before step()")
         resetting = self._autoreset.copy()
-        self._set_actions(actions)
+        src = self._kernel_actions(actions)
         np.logical_not(resetting, out=self._mask)
         try:
-            ended = self._kernel(*self._step_all)
+            ended = self._kernel(*self._step_all, src)
         finally:
             self._mask[:] = True
         self.n_ended = ended
@@ -275,6 +279,18 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         if self._reference is not None:
             self._update_reference(~done)
         return self._obs.copy(), rewards, terminated, truncated
+
+    def _kernel_actions(self, actions: Any) -> np.ndarray:
+        # the kernel's last argument: float32 (num_envs, 2) arrays, C-contiguous and aligned
+        # (what SB3 and the action space give), the kernel copies in itself (its bound code
+        # reads them as such); anything else goes through _set_actions first
+        if (type(actions) is np.ndarray and actions.dtype is _FLOAT32
+                and actions.shape == self._act.shape):
+            flags = actions.flags
+            if flags.c_contiguous and flags.aligned:
+                return actions
+        self._set_actions(actions)
+        return self._no_actions
 
     def _set_actions(self, actions: Any) -> None:
         # exactly (num_envs, 2): numpy's assignment alone would broadcast one env's action
