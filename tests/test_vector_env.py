@@ -139,9 +139,10 @@ def test_vector_bad_input():
 
 
 def test_float32_actions_in_every_layout_step_as_float64_ones():
-    """Float32 actions (SB3's; the kernel copies C-contiguous ones itself) and other layouts
-    of them (a transposed copy's view, a strided slice, read-only, float64, nested lists)
-    step exactly as the float64 array of the same values, through autoresets."""
+    """Float32 actions (SB3's; the kernel copies C-contiguous ones itself, read-only ones
+    too) and the layouts that go through numpy first (a transposed copy's view, a strided
+    slice, nested lists) step exactly as the float64 array of the same values, through
+    autoresets."""
     n = 8
     rng = np.random.default_rng(5)
     actions = np.clip(rng.normal([-0.45, 0.0], [0.3, 0.4], (60, n, 2)), -1, 1).astype(np.float32)
@@ -158,6 +159,10 @@ def test_float32_actions_in_every_layout_step_as_float64_ones():
             for _ in layouts(actions[0])]
     for env in (ref, *envs):
         env.reset(seed=3)
+    # which path each layout takes: the kernel's own copy, or numpy's into the buffer
+    direct = [env._kernel_actions(a) is a for env, a in zip(envs, layouts(actions[0]),
+                                                             strict=True)]
+    assert direct == [True, False, False, True, False]
     for k in range(actions.shape[0]):
         want = ref.step(actions[k].astype(np.float64))
         for env, a in zip(envs, layouts(actions[k]), strict=True):

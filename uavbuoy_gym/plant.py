@@ -104,9 +104,9 @@ from uavbuoy_gym.sea_expansion import EXPANSION_SIZE, X_ON, expand_sea, sea_at
 from uavbuoy_gym.wind import wind_speed
 
 __all__ = [
-    "buoy_start", "derivatives", "elastic_derivatives", "fill_initial_state", "finish_substeps",
-    "initial_lag_output", "initial_state", "no_expansion", "plant_advance", "plant_outputs",
-    "settle_cable", "start_expansion",
+    "buoy_start", "derivatives", "elastic_derivatives", "expansion_reference",
+    "fill_initial_state", "finish_substeps", "initial_lag_output", "initial_state",
+    "no_expansion", "plant_advance", "plant_outputs", "settle_cable", "start_expansion",
 ]
 
 
@@ -674,10 +674,20 @@ def start_expansion(expansion: np.ndarray, s: np.ndarray, p: np.ndarray, waves: 
     ``s``: about its middle, the buoy where its velocity takes it by then
     (:func:`uavbuoy_gym.sea_expansion.expand_sea`). Off for the rigid cable (whose step sums
     the sea exactly) and where the parameters' ``P_SEA_EXPANSION`` is off."""
-    half = 0.5 * duration
     on = (p[P_SEA_EXPANSION] > 0.5) & (p[P_CABLE_ELASTIC] > 0.5)
-    expand_sea(expansion, waves, on, s[S_XB] + s[S_XBD] * half, s[S_ZB] + s[S_ZBD] * half,
-               s[S_K] * p[P_DT] + half, p[P_H], 0.5 * p[P_HB], p[P_G])
+    t, x, z = expansion_reference(s, p, duration)
+    expand_sea(expansion, waves, on, x, z, t, p[P_H], 0.5 * p[P_HB], p[P_G])
+
+
+@njit(cache=True, inline="always")
+def expansion_reference(s: np.ndarray, p: np.ndarray,
+                        duration: float) -> tuple[float, float, float]:
+    """``(t, x, z)``: the middle of the control step of ``duration`` (s) that starts at the
+    state ``s``, and the buoy's position (m, z absolute) where its velocity takes it by then:
+    the point the sea is expanded about (:func:`start_expansion`, and
+    :func:`uavbuoy_gym.plant_batch.expand_seas` for a block)."""
+    half = 0.5 * duration
+    return s[S_K] * p[P_DT] + half, s[S_XB] + s[S_XBD] * half, s[S_ZB] + s[S_ZBD] * half
 
 
 def new_outputs() -> np.ndarray:

@@ -123,6 +123,7 @@ from uavbuoy_gym.plant import (
     _finish_step,
     _stretched,
     buoy_terms,
+    expansion_reference,
     refined_substep,
     store_elastic_state,
 )
@@ -141,16 +142,13 @@ from uavbuoy_gym.sea_expansion import (
     EXPANSION_SIZE,
     GROUP,
     MIN_COMPONENTS,
-    X_CREST,
-    X_H,
     X_ON,
-    X_T,
-    X_X,
     expansion_moments,
     expansion_phasor,
     expansion_start,
     expansion_sums,
     expansion_usable,
+    stage_offsets,
 )
 from uavbuoy_gym.wind import wind_speed
 
@@ -333,17 +331,15 @@ def _exact_sea(w: np.ndarray, xs: int, dst: int, h_mean: float, current: np.ndar
 def _sea_at_buoys(w: np.ndarray, xs: int, p: np.ndarray, current: np.ndarray, nb: int,
                   n_components: int) -> None:
     # the sea at every env's buoy into the rows R_SEA...: from its expansion where that is
-    # usable (sea_expansion.expanded_sea_point), else the exact sums
+    # usable (as sea_expansion.expanded_sea_point takes them), else the exact sums
     h_mean = p[P_H]
     if w[_EX_ANY] < 0.5:
         _exact_sea(w, xs, _ZETA, h_mean, current, nb, n_components)
         return
     gravity = p[P_G]
     for b in range(nb):
-        height = fmin(w[xs + _W + b] - h_mean, w[_EX + X_CREST * _W + b])
-        dt = w[_T + b] - w[_EX + X_T * _W + b]
-        dx = w[xs + b] - w[_EX + X_X * _W + b]
-        dh = height - w[_EX + X_H * _W + b]
+        dt, dx, dh = stage_offsets(w, _EX + b, _W, w[xs + b], w[xs + _W + b], w[_T + b],
+                                   h_mean)
         ok = expansion_usable(w, _EX + b, _W, dt, dx, dh)
         zeta, vx, vz, slope = expansion_sums(w, _EX + b, _W, dt, dx, dh, gravity)
         w[_ZETA + b] = h_mean + zeta
@@ -375,14 +371,11 @@ def expand_seas(S: np.ndarray, p: np.ndarray, n_components: int, w: np.ndarray,
     if (p[P_SEA_EXPANSION] < 0.5) | (n_components < MIN_COMPONENTS):
         return
     w[_EX_ANY] = 1.0
-    half = 0.5 * duration
     h_mean = p[P_H]
-    dt = p[P_DT]
     for b in range(nb):
-        s = S[b]
+        t, x, z = expansion_reference(S[b], p, duration)
         crest = w[_CREST + b]
-        expansion_start(w, _EX + b, _W, True, s[S_K] * dt + half, s[S_XB] + s[S_XBD] * half,
-                        fmin((s[S_ZB] + s[S_ZBD] * half) - h_mean, crest), crest)
+        expansion_start(w, _EX + b, _W, True, t, x, fmin(z - h_mean, crest), crest)
     gravity = p[P_G]
     for first in range(0, n_components, GROUP):
         # four components at a time, as expand_sea takes them: their phasors into fixed rows

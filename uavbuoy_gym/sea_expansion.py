@@ -66,7 +66,7 @@ from uavbuoy_gym.sea import (
 __all__ = [
     "DISPLACEMENT_LIMIT", "EXPANSION_SIZE", "MIN_COMPONENTS", "ORDER", "PHASE_LIMIT",
     "expand_sea", "expanded_sea_point", "expansion_moments", "expansion_phasor",
-    "expansion_start", "expansion_sums", "expansion_usable", "sea_at",
+    "expansion_start", "expansion_sums", "expansion_usable", "sea_at", "stage_offsets",
 ]
 
 #: the highest power of d omega kept (the recurrences' length)
@@ -293,12 +293,20 @@ def _from_expansion(m: np.ndarray, x: float, z: float, t: float, mean_level: flo
     # inline: the single-state step evaluates the sea at five call sites, and the unrolled
     # sums at each made its code so much larger that the single env's step, of a sea that
     # never takes them, slowed by a tenth
-    height = fmin(z - mean_level, m[X_CREST])
-    dt = t - m[X_T]
-    dx = x - m[X_X]
-    dh = height - m[X_H]
+    dt, dx, dh = stage_offsets(m, 0, 1, x, z, t, mean_level)
     zeta, vx, vz, slope = expansion_sums(m, 0, 1, dt, dx, dh, gravity)
     return expansion_usable(m, 0, 1, dt, dx, dh), zeta, vx, vz, slope
+
+
+@njit(cache=True, inline="always")
+def stage_offsets(m: np.ndarray, o: int, stride: int, x: float, z: float, t: float,
+                  mean_level: float) -> tuple[float, float, float]:
+    """``(dt, dx, dh)`` (s, m, m) of a stage from the reference of the expansion in
+    ``m[o + j * stride]``: the buoy at ``x`` (m) and the absolute height ``z`` (m) at ``t``
+    (s), its height capped as the reference's was. What :func:`expansion_usable` and
+    :func:`expansion_sums` take, in the single-state and the widened step alike."""
+    height = fmin(z - mean_level, m[o + X_CREST * stride])
+    return (t - m[o + X_T * stride], x - m[o + X_X * stride], height - m[o + X_H * stride])
 
 
 def sea_at(expansion: np.ndarray | None, waves: np.ndarray, current: float, x: float, z: float,

@@ -71,8 +71,8 @@ def _run(law, gains, cstate, s, p, waves, current, sp, sp_offset, sp_tau, zu_ref
     m = np.zeros(N_MEAS)
     out = np.zeros(N_LAW_OUT)
     ps = np.zeros(N_PITCH_STATE)
-    # the exact sea at every stage: the runner's control law acts at every physics step, and
-    # a trace is the reference the envs' expansion is checked against
+    # the exact sea at every stage: the runner steps one physics step at a time (its law acts
+    # at each), and its traces are the model's reference
     ex = np.zeros(EXPANSION_SIZE)
     for k in range(n_steps + 1):
         plant_outputs(s, p, waves, current, y, True, ex)
