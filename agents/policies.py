@@ -20,7 +20,7 @@ from numba import njit
 
 from agents.controllers.fsvc import N_FSVC_STATE, FSVCGains, fsvc_law
 from agents.controllers.pid import N_PID_STATE, PIDGains, pid_law
-from uavbuoy_gym.envs.core import bind
+from uavbuoy_gym.envs.core import bind, borrowed, show_reference
 from uavbuoy_gym.envs.observation import fill_measurements, measurement_columns
 from uavbuoy_gym.envs.reference import commands_call
 from uavbuoy_gym.measurements import N_MEAS
@@ -59,6 +59,29 @@ def _pid_rows(obs, scales, columns, gains, states, out):
     _batch_law(pid_law, obs, scales, columns, gains, states, out)
 
 
+@njit(inline="always", error_model="numpy")
+def _batch_update(law, obs, scales, columns, gains, states, out, ws, env_rows, cfg, i_thrust,
+                  i_pitch):
+    # a residual env's reference update in one compiled call: the commands of every row,
+    # then show_reference of them (ReferencePolicy.bind_update); the env's arrays borrowed
+    # (their rows' views count no references)
+    obs, states, out, ws = borrowed(obs), borrowed(states), borrowed(out), borrowed(ws)
+    _batch_law(law, obs, scales, columns, gains, states, out)
+    show_reference(ws, obs, out[:, :2], env_rows, cfg, i_thrust, i_pitch)
+
+
+@njit(cache=True, error_model="numpy")
+def _fsvc_update(obs, scales, columns, gains, states, out, ws, env_rows, cfg, i_thrust, i_pitch):
+    _batch_update(fsvc_law, obs, scales, columns, gains, states, out, ws, env_rows, cfg,
+                  i_thrust, i_pitch)
+
+
+@njit(cache=True, error_model="numpy")
+def _pid_update(obs, scales, columns, gains, states, out, ws, env_rows, cfg, i_thrust, i_pitch):
+    _batch_update(pid_law, obs, scales, columns, gains, states, out, ws, env_rows, cfg,
+                  i_thrust, i_pitch)
+
+
 class ReferencePolicy:
     """A compiled control law acting on the env's observations."""
 
@@ -67,6 +90,10 @@ class ReferencePolicy:
     #: row of a batch, compiled with ``law`` in it; None: ``law`` goes to a generic batch
     #: function as an argument, at a few microseconds more per call
     rows: ClassVar[Callable[..., None] | None] = None
+    #: ``update(obs, scales, columns, gains, states, out, ws, env_rows, cfg, i_thrust,
+    #: i_pitch)``: ``rows``, then :func:`uavbuoy_gym.envs.core.show_reference` of its
+    #: commands, in one compiled function (:meth:`bind_update`); None: two calls
+    update: ClassVar[Callable[..., None] | None] = None
     state_size: ClassVar[int]
     default_gains: ClassVar[Callable[[], Any]]
 
@@ -145,6 +172,26 @@ class ReferencePolicy:
         args = (observation, self._scales, self._columns, self._packed, state, out)
         return functools.partial(bind(self.rows, args), *args), out[:, :2]
 
+    def bind_update(self, ws: np.ndarray, observation: np.ndarray, state: np.ndarray,
+                    rows: np.ndarray, cfg: np.ndarray, entries: tuple[int, int]
+                    ) -> Callable[[], None] | None:
+        """A residual env's reference update (:func:`uavbuoy_gym.envs.reference.bind_update`,
+        same arguments) as one call of one compiled function, bound to these arrays: the
+        commands of every row of ``observation``, then their
+        :func:`~uavbuoy_gym.envs.core.show_reference` into ``ws`` and the observation; one
+        compiled call where :meth:`bind_commands` and the show make two, each with its
+        arguments to unbox from cold caches in a training loop. None where the arrays are
+        not the contiguous float64 ones it is compiled for (or the law has no ``update``):
+        the env then binds the two calls."""
+        if (self.update is None or observation.ndim != 2 or observation.dtype != np.float64
+                or not observation.flags.c_contiguous or state.dtype != np.float64
+                or not state.flags.c_contiguous):
+            return None
+        out = np.zeros((observation.shape[0], 8))
+        args = (observation, self._scales, self._columns, self._packed, state, out, ws, rows,
+                cfg, *entries)
+        return functools.partial(bind(self.update, args), *args)
+
     def command(self, observation: np.ndarray) -> tuple[float, float]:
         """One env's command from its observation, with the internally kept state."""
         if self._state is None or self._state.shape[0] != 1:
@@ -196,6 +243,7 @@ class FSVCPolicy(ReferencePolicy):
 
     law = fsvc_law
     rows = staticmethod(_fsvc_rows)
+    update = staticmethod(_fsvc_update)
     state_size = N_FSVC_STATE
     default_gains = FSVCGains.steady_start
 
@@ -206,5 +254,6 @@ class PIDPolicy(ReferencePolicy):
 
     law = pid_law
     rows = staticmethod(_pid_rows)
+    update = staticmethod(_pid_update)
     state_size = N_PID_STATE
     default_gains = PIDGains

@@ -88,7 +88,10 @@ class NativeVecEnv(VecEnv):
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         # the arrays only: SB3 reads these few info entries, the others are not built
         venv = self.venv
-        obs, rewards, terminated, truncated = venv.step_arrays(self._actions, np.float32)
+        # same_step: a step that ends none gives one all-False array for both flags; one
+        # that ends some leaves the reference update to restart, once for every env
+        obs, rewards, terminated, truncated = venv.step_arrays(self._actions, np.float32,
+                                                               same_step=True)
         # read from the outputs table: in a training loop every call of the step is
         # measurable (it runs from cold caches)
         infos: list[dict[str, Any]] = [

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import pickle
 
 import gymnasium as gym
@@ -138,10 +139,29 @@ def test_vector_bad_input():
         UAVBuoyVectorEnv(2, contol_frequency=50)
 
 
+def test_borrowed_arrays_are_the_arrays_themselves():
+    """core.borrowed, through which the step kernels take their buffers (so that their views
+    count no references): in compiled code the same memory, shape and strides, written
+    through in place; in Python the array itself."""
+    a = np.arange(24.0).reshape(4, 6)[:, ::2]
+    assert core.borrowed(a) is a
+
+    @numba.njit
+    def negate_into_second(x):
+        y = core.borrowed(x)
+        for i in range(y.shape[0]):
+            row = y[i]
+            row[1] = -row[0]
+        return y.shape[0], y.shape[1], y.strides[0], y.strides[1]
+
+    assert negate_into_second(a) == (4, 3, 48, 16)
+    assert np.array_equal(a[:, 1], -a[:, 0]) and np.array_equal(a[:, 0], [0.0, 6.0, 12.0, 18.0])
+
+
 def test_float32_actions_in_every_layout_step_as_float64_ones():
-    """Float32 actions (SB3's; the kernel copies C-contiguous ones itself, read-only ones
-    too) and the layouts that go through numpy first (a transposed copy's view, a strided
-    slice, nested lists) step exactly as the float64 array of the same values, through
+    """Float32 actions (SB3's) in every layout the kernel copies itself (C-contiguous, a
+    transposed copy's view, a strided slice, read-only), and nested lists, which go through
+    numpy first, step exactly as the float64 array of the same values, through
     autoresets."""
     n = 8
     rng = np.random.default_rng(5)
@@ -162,7 +182,7 @@ def test_float32_actions_in_every_layout_step_as_float64_ones():
     # which path each layout takes: the kernel's own copy, or numpy's into the buffer
     direct = [env._kernel_actions(a) is a for env, a in zip(envs, layouts(actions[0]),
                                                              strict=True)]
-    assert direct == [True, False, False, True, False]
+    assert direct == [True, True, True, True, False]
     for k in range(actions.shape[0]):
         want = ref.step(actions[k].astype(np.float64))
         for env, a in zip(envs, layouts(actions[k]), strict=True):
@@ -271,6 +291,42 @@ def test_sb3_adapter_same_step_reset_and_ppo_smoke():
                     batch_size=64, n_epochs=1, seed=0, verbose=0)
     model.learn(256)
     assert model.num_timesteps == 256
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"action_mode": "residual", "tension_guard": {"enabled": True, "tension": 20.0},
+     "episode_duration": 2.0, "max_episode_steps": 100},
+    {"scenario": "irregular_c2", "action_mode": "residual", "setpoint": "random",
+     "observe_cable": True, "residual_thrust_range": 30.0, "residual_pitch_range": 0.7,
+     "episode_duration": 2.0, "max_episode_steps": 100},
+])
+def test_sb3_adapter_equals_dummy_vec_env_across_same_step_resets(kwargs):
+    """The adapter against SB3's DummyVecEnv of the single env, seeded the same: observations
+    (the next episode's first where one ended), rewards, dones and the final observations,
+    bit for bit, through many same-step resets. In the residual mode the reference's
+    commands of a step that ends envs are taken once, for every env, when they restart
+    (step_arrays' same_step); here they must be what the single envs' own updates give."""
+    pytest.importorskip("stable_baselines3")
+    from agents.vec_env import make_sb3_vec_env
+
+    n = 8
+    native = make_sb3_vec_env("native", n, seed=3, env_kwargs=kwargs)
+    dummy = make_sb3_vec_env("dummy", n, seed=3, env_kwargs=kwargs)
+    assert np.array_equal(native.reset(), dummy.reset())
+    rng = np.random.default_rng(1)
+    ends = 0
+    for k in range(300):
+        a = np.clip(rng.normal(0.0, 0.6, (n, 2)), -1, 1).astype(np.float32)
+        o1, r1, d1, i1 = native.step(a)
+        o2, r2, d2, i2 = dummy.step(a)
+        assert np.array_equal(o1, o2) and np.array_equal(r1, r2), k
+        assert np.array_equal(d1, d2), k
+        for i in np.flatnonzero(d1):
+            assert np.array_equal(i1[i]["terminal_observation"],
+                                  i2[i]["terminal_observation"]), (k, i)
+            assert i1[i]["TimeLimit.truncated"] == i2[i]["TimeLimit.truncated"], (k, i)
+        ends += int(d1.sum())
+    assert ends >= 3 * n  # every env restarted, some several times, some while others went on
 
 
 def test_sb3_adapter_steps_small_batches_serially():
@@ -444,6 +500,40 @@ def test_bound_commands_equal_commands(name, generic):
         assert np.array_equal(a.commands(obs, sa), cmd) and np.array_equal(sa, sb)
         obs[:] = venv.step(np.tile([-0.45, 0.0], (3, 1)))[0]
     assert np.any(sa != 0.0)
+
+
+@pytest.mark.parametrize("name", ["FSVCPolicy", "PIDPolicy"])
+def test_bound_update_equals_commands_then_show(name):
+    """A policy's ``bind_update`` (one compiled call) leaves the workspace, the observations
+    and the controller states as the env's two calls do (``bind_commands``, then
+    ``show_reference``), reading the arrays as they are at each call; a residual env binds
+    it."""
+    import agents.policies
+    from uavbuoy_gym.envs import reference
+
+    cls = getattr(agents.policies, name)
+    two = type("TwoCalls", (cls,), {"update": None})
+    venv = UAVBuoyVectorEnv(3, action_mode="residual")
+    venv.reset(seed=0)
+    entries = (venv.observation_index["ref_action_0"], venv.observation_index["ref_action_1"])
+    arrays = [(venv._ws.copy(), venv._obs.copy(), np.zeros((3, cls.state_size)))
+              for _ in range(2)]
+    rows = np.arange(3)
+    calls = [reference.bind_update(policy.for_env(venv), ws, obs, state, rows, venv._cfg_vec,
+                                   entries)
+             for policy, (ws, obs, state) in zip((cls, two), arrays, strict=True)]
+    assert isinstance(calls[0], functools.partial) and not isinstance(calls[1],
+                                                                      functools.partial)
+    for _ in range(20):
+        for call in calls:
+            call()
+        for x, y in zip(*arrays, strict=True):
+            assert np.array_equal(x, y)
+        obs = venv.step(np.tile([0.05, -0.02], (3, 1)))[0]
+        for _, o, _ in arrays:
+            o[:] = obs
+    assert np.any(arrays[0][2] != 0.0)
+    assert isinstance(venv._ref_update, functools.partial)
 
 
 @pytest.mark.parametrize("vector", [False, True])

@@ -16,6 +16,7 @@ from typing import Any
 import numba
 import numpy as np
 from numba import njit, prange
+from numba.extending import intrinsic, overload
 
 from uavbuoy_gym.attitude import N_PITCH_GAINS, N_PITCH_STATE, pitch_loop
 from uavbuoy_gym.constraints import (
@@ -842,6 +843,38 @@ def packed_views(buf: Any, cfg: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
     return _unpack(np.frombuffer(buf, dtype=np.float64), cfg, n)
 
 
+def borrowed(arr: np.ndarray) -> np.ndarray:
+    """In compiled code, the array ``arr`` with no owner: its data, shape and strides without
+    its reference to the memory's owner, so that the views taken of it count no references.
+    For arrays the caller holds through the whole call; nothing made from them may outlive
+    it. In Python (and under ``NUMBA_DISABLE_JIT``) ``arr`` itself.
+
+    Numba counts a reference to the owner for every view an array gives (a row passed to a
+    function that is not inlined), by an atomic increment and decrement: in the env step of
+    8 envs these were 17-19 % of the samples (perf, ppo_residual.yaml's env, AMD EPYC), and
+    the step took 45.5-46.0 us against 49.2-49.6 us with them (warm, one thread)."""
+    return arr
+
+
+@intrinsic
+def _borrowed(typingctx: Any, arr: Any) -> Any:
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        src = context.make_array(sig.args[0])(context, builder, args[0])
+        dst = context.make_array(sig.return_type)(context, builder)
+        context.populate_array(dst, data=src.data, shape=src.shape, strides=src.strides,
+                               itemsize=src.itemsize, meminfo=None, parent=None)
+        return dst._getvalue()
+
+    return arr(arr), codegen
+
+
+@overload(borrowed, inline="always")
+def _borrowed_compiled(arr):  # unannotated, as numba compares it with the lambda
+    if isinstance(arr, numba.types.Array):
+        return lambda arr: _borrowed(arr)
+    return None
+
+
 @njit(cache=True, inline="always")
 def _unpack(buf: np.ndarray, cfg: np.ndarray, n: int) -> tuple:
     # packed_views of a float64 buffer, for the kernels and (called from Python) the envs:
@@ -863,7 +896,7 @@ def step_packed(buf: np.ndarray, cfg: np.ndarray) -> int:
 
     Two arrays to unbox, not nine, and an int to box, not a tuple: an empty call cost 0.49 us
     with nine, 0.2 with two, at a step of 15 us."""
-    out, actions, obs, ws, _, waves = _unpack(buf, cfg, 1)
+    out, actions, obs, ws, _, waves = _unpack(borrowed(buf), borrowed(cfg), 1)
     action = actions[0]
     if not all_finite(action):
         return -1
@@ -894,6 +927,8 @@ def step_rows_packed(buf: np.ndarray, bools: np.ndarray, cfg: np.ndarray,
     float32 actions into the buffer took 5 us of a PPO step's 86 (ppo_residual.yaml,
     8 envs), more than this copy and one more array to unbox."""
     n = bools.shape[0] // 3
+    buf, bools, cfg, scratch = borrowed(buf), borrowed(bools), borrowed(cfg), \
+        borrowed(scratch)
     out, actions, obs, ws, work, waves = _unpack(buf, cfg, n)
     _take_actions(actions, src)
     bad, ended = step_rows(ws, cfg, waves, actions, obs, out, bools[:n], work, bools[n:],
@@ -906,6 +941,7 @@ def step_rows_packed_parallel(buf: np.ndarray, bools: np.ndarray, cfg: np.ndarra
                               nblocks: int, src: np.ndarray) -> int:
     """:func:`step_rows_packed` by :func:`step_rows_parallel`."""
     n = bools.shape[0] // 3
+    buf, bools, cfg = borrowed(buf), borrowed(bools), borrowed(cfg)
     out, actions, obs, ws, work, waves = _unpack(buf, cfg, n)
     _take_actions(actions, src)
     bad, ended = step_rows_parallel(ws, cfg, waves, actions, obs, out, bools[:n], work,
@@ -913,11 +949,17 @@ def step_rows_packed_parallel(buf: np.ndarray, bools: np.ndarray, cfg: np.ndarra
     return ended if bad < 0 else -1 - bad
 
 
+#: the type the vector env binds its step kernel's actions argument to: float32 (n, 2) in
+#: any layout, read through its strides (read-only, unaligned: any such array). Its shape and
+#: dtype the caller checks (uavbuoy_gym.envs.vector_env, _kernel_actions)
+ACTIONS_TYPE = numba.types.Array(numba.types.float32, 2, "A", readonly=True, aligned=False)
+
+
 def bind(kernel: Any, args: tuple) -> Callable[..., Any]:
-    """``kernel``'s compiled code for arguments of exactly the types of ``args``, to be called
-    without numba's type dispatch: what ``Dispatcher.compile`` returns for their signature
-    (loaded from the cache or compiled), the function the dispatcher itself calls once it
-    has typed the arguments.
+    """``kernel``'s compiled code for arguments of exactly the types of ``args`` (arrays, or
+    numba types such as :data:`ACTIONS_TYPE`), to be called without numba's type dispatch:
+    what ``Dispatcher.compile`` returns for their signature (loaded from the cache or
+    compiled), the function the dispatcher itself calls once it has typed the arguments.
 
     An env binds its step kernel once to its own arrays. In a training loop the learner's
     update leaves every cache cold, and there the dispatch of nine arguments took 3 us of
@@ -928,7 +970,8 @@ def bind(kernel: Any, args: tuple) -> Callable[..., Any]:
     """
     if not hasattr(kernel, "compile"):  # NUMBA_DISABLE_JIT: the Python function
         return kernel
-    return kernel.compile(tuple(numba.typeof(a) for a in args))
+    return kernel.compile(tuple(a if isinstance(a, numba.types.Type) else numba.typeof(a)
+                                for a in args))
 
 
 class BoundKernel:

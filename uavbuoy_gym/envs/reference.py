@@ -6,7 +6,8 @@ an entry point of group :data:`REFERENCE_POLICY_GROUP` whose ``for_env(env)`` bu
 env and which has ``initial_state(n)`` (controller states of ``n`` fresh episodes, float64) and
 ``commands(obs, state)`` (thrust in N and pitch in rad, ``(batch, 2)``, of a batch of
 observations; updates ``state``). It may also have ``bind_commands(obs, state)``, the same as
-a call without arguments (see :func:`bind_reference`). An env asks through
+a call without arguments (see :func:`bind_reference`), and ``bind_update(ws, obs, state, rows,
+cfg, entries)``, the whole of :func:`bind_update` as one call or None. An env asks through
 :func:`bind_update`.
 """
 
@@ -69,7 +70,13 @@ def bind_update(reference: Any, ws: np.ndarray, obs: np.ndarray, state: np.ndarr
     ``reference``'s commands of the observations ``obs`` (:func:`bind_reference`), then
     :func:`uavbuoy_gym.envs.core.show_reference` of them into the workspace ``ws`` and the
     observation ``entries``, bound to these arrays' types with its arguments made once. The
-    arrays are read as they are at each call (the env changes them in place)."""
+    arrays are read as they are at each call (the env changes them in place). A policy's own
+    ``bind_update`` (one compiled call, :meth:`agents.policies.ReferencePolicy.bind_update`)
+    is taken where it gives one."""
+    if hasattr(reference, "bind_update"):
+        update = reference.bind_update(ws, obs, state, rows, cfg, entries)
+        if update is not None:
+            return update
     commands, cmd = bind_reference(reference, obs, state)
     args = (ws, obs, cmd, rows, cfg, *entries)
     show = bind(show_reference, args)

@@ -93,6 +93,9 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         self._all = np.ones(num_envs, dtype=np.bool_)
         # the envs that started a new episode in the last step, and what they drew
         self._resetting = np.zeros(num_envs, dtype=np.bool_)
+        # the envs that ended in a step_arrays(same_step=True) whose reference update waits
+        # for restart (None: none waits)
+        self._reference_waits: np.ndarray | None = None
         self._episodes: list[dict[str, Any]] = []
         use_threads = num_envs >= PARALLEL_THRESHOLD if threads is None else threads
         # blocks of rows for numba's threads (0: one thread, no parallel region)
@@ -133,7 +136,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         self._no_actions = np.zeros((0, 2), dtype=np.float32)
         self._kernel = core.bind(
             core.step_rows_packed_parallel if self._blocks else core.step_rows_packed,
-            (*self._step_all, self._no_actions))
+            (*self._step_all, core.ACTIONS_TYPE))
         # the usual step's reference update of every env, bound to these arrays
         # (reference.bind_update)
         self._ref_update = None if self._reference is None else bind_update(
@@ -199,6 +202,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
             self._update_reference(self._all)
         self._autoreset[:] = False
         self._n_autoreset = 0
+        self._reference_waits = None
         self.n_ended = 0
         self._was_reset = True
         infos = self._infos(self._all, np.zeros(self.num_envs, bool), np.zeros(self.num_envs, bool))
@@ -214,11 +218,19 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
             self._add_episode_infos(infos, self._resetting, self._episodes)
         return obs, rewards, terminated, truncated, infos
 
-    def step_arrays(self, actions: np.ndarray, reward_dtype: type = np.float64
+    def step_arrays(self, actions: np.ndarray, reward_dtype: type = np.float64,
+                    same_step: bool = False
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`step` without building the infos (for adapters that read only a few
         entries from :attr:`outputs`): observations, rewards (as ``reward_dtype``; SB3's
-        ``VecEnv`` takes float32), terminated, truncated."""
+        ``VecEnv`` takes float32), terminated, truncated.
+
+        ``same_step=True`` is for same-step autoreset adapters, which call :meth:`restart`
+        with the ended envs right after a step that ended any (:attr:`n_ended`). Two
+        things change. On a step where no env ended, terminated and truncated are one
+        all-False array. On a step that ended some, the reference's commands of the envs
+        that go on wait for that :meth:`restart`, which takes every env's at once; the
+        observations returned then are the ended envs' final ones."""
         if self._n_autoreset or not self._was_reset:
             return self._step_restarting(actions, reward_dtype)
         # no env restarts in this step, and usually none ends: the step of same-step
@@ -227,14 +239,15 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         ended = self._kernel(*self._step_all, self._kernel_actions(actions))
         self.n_ended = ended
         if ended:
-            return self._step_outcome(ended, reward_dtype)
+            return self._step_outcome(ended, reward_dtype, defer_reference=same_step)
         # the kernel's count spares reading the flags, which costs more than the zeros; the
         # autoreset mask stays all False; the reference's commands for the next step, of
         # every env (_update_reference's usual step)
         if self._ref_update is not None:
             self._ref_update()
-        return (self._obs.copy(), self._out[:, core.O_REWARD].astype(reward_dtype),
-                np.zeros(self.num_envs, dtype=np.bool_), np.zeros(self.num_envs, dtype=np.bool_))
+        not_done = np.zeros(self.num_envs, dtype=np.bool_)
+        return (self._obs.copy(), self._out[:, core.O_REWARD].astype(reward_dtype), not_done,
+                not_done if same_step else np.zeros(self.num_envs, dtype=np.bool_))
 
     def _step_restarting(self, actions: np.ndarray, reward_dtype: type
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -244,6 +257,9 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
             # the workspace holds no state yet: its zeros would end every env as a numerical
             # failure (0/0 in the cable direction)
             raise RuntimeError("call reset() before step()")
+        if self._reference_waits is not None:  # a same_step caller that did not restart
+            self._update_reference(~self._reference_waits)
+            self._reference_waits = None
         resetting = self._autoreset.copy()
         src = self._kernel_actions(actions)
         np.logical_not(resetting, out=self._mask)
@@ -255,12 +271,12 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         return self._step_outcome(ended, reward_dtype, resetting)
 
     def _step_outcome(self, ended: int, reward_dtype: type,
-                      resetting: np.ndarray | None = None
+                      resetting: np.ndarray | None = None, defer_reference: bool = False
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         # step_arrays' results after the kernel's step: ``ended``, the envs whose episode
         # ended (flagged for the next step's autoreset), or -1 - the first env with a NaN or
-        # inf action; the reference's next commands; ``resetting``, the envs that did not
-        # step but start a new episode
+        # inf action; the reference's next commands (``defer_reference``: left to restart);
+        # ``resetting``, the envs that did not step but start a new episode
         if ended < 0:
             bad = -1 - ended
             self.n_ended = 0
@@ -277,18 +293,20 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         done = self._autoreset = terminated | truncated
         self._n_autoreset = ended
         if self._reference is not None:
-            self._update_reference(~done)
+            if defer_reference:
+                self._reference_waits = done
+            else:
+                self._update_reference(~done)
         return self._obs.copy(), rewards, terminated, truncated
 
     def _kernel_actions(self, actions: Any) -> np.ndarray:
-        # the kernel's last argument: float32 (num_envs, 2) arrays, C-contiguous and aligned
-        # (what SB3 and the action space give), the kernel copies in itself (its bound code
-        # reads them as such); anything else goes through _set_actions first
+        # the kernel's last argument: float32 (num_envs, 2) arrays (what SB3 and the action
+        # space give), the kernel copies in itself, in any memory layout (its bound code
+        # reads them through their strides, core.ACTIONS_TYPE); anything else goes through
+        # _set_actions first
         if (type(actions) is np.ndarray and actions.dtype is _FLOAT32
                 and actions.shape == self._act.shape):
-            flags = actions.flags
-            if flags.c_contiguous and flags.aligned:
-                return actions
+            return actions
         self._set_actions(actions)
         return self._no_actions
 
@@ -344,12 +362,18 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         """Start new episodes now in ``rows`` (bool mask), for same-step autoreset wrappers;
         returns the observations of all envs."""
         rows = np.asarray(rows, dtype=np.bool_)
+        waits = self._reference_waits
         if rows.any():
             self._start_episodes(rows, None, infos=False)
             if self._reference is not None:
-                self._update_reference(rows)
+                # after step_arrays(same_step=True): the envs that went on as well, in one
+                # update of every env where all that ended restart (the usual case)
+                self._update_reference(rows if waits is None else rows | ~waits)
             self._autoreset[rows] = False
             self._n_autoreset = int(np.count_nonzero(self._autoreset))
+        elif waits is not None:
+            self._update_reference(~waits)
+        self._reference_waits = None
         return self._obs.copy()
 
     # --- infos -------------------------------------------------------------------------------
