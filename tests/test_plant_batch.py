@@ -97,7 +97,7 @@ def test_rows_equal_the_single_state_step_bit_for_bit(substeps, n, scenario):
     S, Y = ws[:, W_S:W_S + N_STATE], ws[:, W_Y:W_Y + N_OUTPUTS]
     cur = np.ascontiguousarray(ws[:, W_CUR])
     scratch = np.empty(plant_batch.scratch_size(waves.shape[1]))
-    plant_batch.prepare_seas(waves, p, scratch)
+    plant_batch.prepare_seas(waves, p, scratch, 0.0)
     plant_batch.expand_seas(S, p, waves.shape[1], scratch, 10 * p[P_DT])
     ex = np.zeros((n, EXPANSION_SIZE))
     for b in range(n):
@@ -171,7 +171,7 @@ def test_angles_left_to_the_end_are_the_ones_every_substep_takes(cable, n):
     u1c, u2c = np.full(n, 38.0), np.full(n, 0.02)
     cur = np.ascontiguousarray(ws[:, W_CUR])
     scratch = np.empty(plant_batch.scratch_size(waves.shape[1]))
-    plant_batch.prepare_seas(waves, p, scratch)
+    plant_batch.prepare_seas(waves, p, scratch, 0.0)
     views = [(w[:, W_S:W_S + N_STATE], w[:, W_Y:W_Y + N_OUTPUTS]) for w in (ws, ref)]
     (S, Y), (S_ref, Y_ref) = views
     left_out = [W_Y + Y_THW, W_Y + Y_THB, W_Y + Y_ZETA_U] + (
@@ -196,9 +196,9 @@ def test_prepare_seas_refuses_a_block_it_cannot_hold():
     p = np.zeros(N_PLANT_PARAMS)
     waves = np.zeros((plant_batch.BLOCK_WIDTH + 1, 2, 6))
     with pytest.raises(ValueError, match="BLOCK_WIDTH"):
-        plant_batch.prepare_seas(waves, p, np.empty(plant_batch.scratch_size(2)))
+        plant_batch.prepare_seas(waves, p, np.empty(plant_batch.scratch_size(2)), 0.0)
     with pytest.raises(ValueError, match="scratch_size"):
-        plant_batch.prepare_seas(waves[:8], p, np.empty(plant_batch.scratch_size(1)))
+        plant_batch.prepare_seas(waves[:8], p, np.empty(plant_batch.scratch_size(1)), 0.0)
 
 
 def test_stage_loops_compile_to_packed_arithmetic():
@@ -252,3 +252,34 @@ def test_vector_width_from_the_cpu_features_numba_compiles_for(monkeypatch, feat
     (test_stage_loops_compile_to_packed_arithmetic checks the host's against its assembly.)"""
     monkeypatch.setattr(plant_batch.config, "CPU_FEATURES", features)
     assert plant_batch._vector_doubles() == doubles
+
+
+def test_prepare_seas_copies_a_blocks_seas_once_until_forgotten():
+    """With a block's stamp the seas are copied at its first step only; forget_seas (an env
+    writing new seas) or another block's stamp makes the next call copy them again, and
+    stamp 0 copies at every call. The expansions are turned off at every call."""
+    p = np.zeros(N_PLANT_PARAMS)
+    rng = np.random.default_rng(2)
+    waves = rng.uniform(0.1, 1.0, (4, 3, 6))
+    scratch = np.zeros(plant_batch.scratch_size(3))
+
+    def held() -> np.ndarray:  # the seas as the scratch rows hold them, (B, n, columns)
+        rows = scratch[plant_batch.R_WAVES * plant_batch.BLOCK_WIDTH:].reshape(
+            3, 6, plant_batch.BLOCK_WIDTH)
+        return rows[:, :, :4].transpose(2, 0, 1)
+
+    plant_batch.prepare_seas(waves, p, scratch, 1.0)
+    assert np.array_equal(held(), waves)
+    new = rng.uniform(0.1, 1.0, waves.shape)
+    scratch[plant_batch.R_EX_ANY * plant_batch.BLOCK_WIDTH] = 1.0
+    plant_batch.prepare_seas(new, p, scratch, 1.0)  # the same block: kept
+    assert np.array_equal(held(), waves)
+    assert scratch[plant_batch.R_EX_ANY * plant_batch.BLOCK_WIDTH] == 0.0
+    plant_batch.forget_seas(scratch)
+    plant_batch.prepare_seas(new, p, scratch, 1.0)
+    assert np.array_equal(held(), new)
+    plant_batch.prepare_seas(waves, p, scratch, 5.0)  # another block
+    assert np.array_equal(held(), waves)
+    plant_batch.prepare_seas(new, p, scratch, 0.0)
+    plant_batch.prepare_seas(waves, p, scratch, 0.0)
+    assert np.array_equal(held(), waves)

@@ -82,6 +82,30 @@ def test_batched_equals_sync_vector_env_across_autoresets(kwargs, min_ends):
     assert (guarded > 0) == ("tension_guard" in kwargs)
 
 
+def test_serial_kernel_keeps_its_seas_only_until_an_env_restarts():
+    """The serial kernel copies the block's seas into its scratch once and keeps them
+    (plant_batch.prepare_seas) until an env starts a new episode with new phases: across
+    autoresets of the irregular sea (new phases at every restart) it still equals
+    SyncVectorEnv bit for bit, and a kept copy stays stale-free."""
+    n = 8
+    kw = {"scenario": "irregular_c2", "setpoint": "random", "episode_duration": 1.0,
+          "max_episode_steps": 50}
+    native = UAVBuoyVectorEnv(n, threads=False, **kw)
+    assert native._blocks == 0
+    sync = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync", **kw)
+    o1, _ = native.reset(seed=4)
+    o2, _ = sync.reset(seed=4)
+    assert np.array_equal(o1, o2)
+    rng = np.random.default_rng(3)
+    ends = 0
+    for k in range(160):
+        a = np.clip(rng.normal([-0.45, 0.0], [0.2, 0.3], (n, 2)), -1, 1).astype(np.float32)
+        r1, r2 = native.step(a), sync.step(a)
+        _assert_same_step(r1, r2, k)
+        ends += int((r1[2] | r1[3]).sum())
+    assert ends >= 2 * n
+
+
 def test_vector_metadata_spaces_and_seeding():
     venv = gym.make_vec(ENV_ID, num_envs=3)
     assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP

@@ -41,9 +41,9 @@ Arrays: ``S`` (B, N_STATE) and ``Y`` (B, N_OUTPUTS) are the envs' states and out
 the env workspace), ``waves`` (B, n, WAVE_COLUMNS) their seas, ``current`` (B,) the lumped
 currents; only the rows where ``active`` is set are advanced. ``scratch`` is a flat work array
 of :func:`scratch_size` floats; :func:`prepare_seas` copies the seas into it (transposed, env
-index last) with their crest heights, once for as many steps as the seas stay, and turns the
-expansions off; :func:`expand_seas` turns them on for one control step. B is at most
-:data:`BLOCK_WIDTH` for the widened step.
+index last) with their crest heights, once for as many steps as the seas stay (until
+:func:`forget_seas`), and turns the expansions off at every step; :func:`expand_seas` turns
+them on for one control step. B is at most :data:`BLOCK_WIDTH` for the widened step.
 """
 
 from __future__ import annotations
@@ -153,8 +153,8 @@ from uavbuoy_gym.sea_expansion import (
 from uavbuoy_gym.wind import wind_speed
 
 __all__ = [
-    "BLOCK_WIDTH", "MIN_ROWS", "advance_rows", "expand_seas", "outputs_rows", "prepare_seas",
-    "scratch_size", "widens",
+    "BLOCK_WIDTH", "MIN_ROWS", "advance_rows", "expand_seas", "forget_seas", "outputs_rows",
+    "prepare_seas", "scratch_size", "widens",
 ]
 
 
@@ -222,8 +222,9 @@ R_EXACT = R_EX_OK + 1
 R_EX_WAVE = R_EXACT + 4
 R_EX_PHASOR = R_EX_WAVE + GROUP * WAVE_COLUMNS
 R_EX_ONE = R_EX_PHASOR + 5 * GROUP
-R_WAVES = R_EX_ONE + -(-EXPANSION_SIZE // _W)  # component n's column c is row
-# R_WAVES + n WAVE_COLUMNS + c
+# which block's seas the rows from R_WAVES hold (prepare_seas' stamp; 0: none)
+R_SEAS_OF = R_EX_ONE + -(-EXPANSION_SIZE // _W)
+R_WAVES = R_SEAS_OF + 1  # component n's column c is row R_WAVES + n WAVE_COLUMNS + c
 # offsets of those rows in the flat array
 _X, _XS, _K1, _KS = R_X * _W, R_XS * _W, R_K1 * _W, R_KS * _W
 _ZETA, _VWX, _VWZ, _SLOPE, _HEIGHT = ((R_SEA + i) * _W for i in range(5))
@@ -232,6 +233,7 @@ _T0, _Y1K, _Y2K, _CREST, _OUT = R_T0 * _W, R_Y1K * _W, R_Y2K * _W, R_CREST * _W,
 _CSX, _CSZ = R_CS * _W, (R_CS + 1) * _W
 _EX, _EX_ANY, _EX_OK, _EXACT = R_EX * _W, R_EX_ANY * _W, R_EX_OK * _W, R_EXACT * _W
 _EX_WAVE, _EX_PHASOR, _EX_ONE = R_EX_WAVE * _W, R_EX_PHASOR * _W, R_EX_ONE * _W
+_SEAS_OF = R_SEAS_OF * _W
 
 
 @njit(cache=True, inline="always")
@@ -276,27 +278,45 @@ def _wave(n: int, column: int) -> int:
 
 
 @njit(cache=True, error_model="numpy")
-def prepare_seas(waves: np.ndarray, p: np.ndarray, w: np.ndarray) -> None:
+def prepare_seas(waves: np.ndarray, p: np.ndarray, w: np.ndarray, stamp: float) -> None:
     """Copy ``waves`` (B, n, WAVE_COLUMNS) into the scratch array ``w``, env index last, with
     each env's :func:`uavbuoy_gym.sea.crest_height` (with the buoy's half height, as
-    :func:`uavbuoy_gym.plant.plant_outputs` takes it), summed in the same order."""
+    :func:`uavbuoy_gym.plant.plant_outputs` takes it), summed in the same order; turn the
+    expansions off.
+
+    ``stamp`` > 0 names the block (an env's step takes the same one at every step): where
+    ``w`` holds that block's seas already, they are not copied again. Whoever writes the
+    block's seas in between calls :func:`forget_seas`. 0: copy in any case. An env step of
+    8 envs with a 32-component sea spent 3.5 % of its samples copying seas that had not
+    changed (perf, AMD EPYC)."""
     nb = waves.shape[0]
     if nb > BLOCK_WIDTH or w.shape[0] < scratch_size(waves.shape[1]):
         raise ValueError("a widened block holds at most BLOCK_WIDTH envs, in a scratch array "
                          "of scratch_size(n_components) floats")
+    w[_EX_ANY] = 0.0
+    for b in range(nb):
+        w[_EX + X_ON * _W + b] = 0.0
+    if stamp > 0.0 and w[_SEAS_OF] == stamp:
+        return
     for n in range(waves.shape[1]):
         for c in range(WAVE_COLUMNS):
             o = _wave(n, c)
             for b in range(nb):
                 w[o + b] = waves[b, n, c]
-    w[_EX_ANY] = 0.0
     for b in range(nb):
-        w[_EX + X_ON * _W + b] = 0.0
         w[_CREST + b] = 0.5 * p[P_HB]
     for n in range(waves.shape[1]):
         o = _wave(n, WAVE_AMPLITUDE)
         for b in range(nb):
             w[_CREST + b] += abs(w[o + b])
+    w[_SEAS_OF] = stamp
+
+
+def forget_seas(scratch: np.ndarray) -> None:
+    """Mark the seas a scratch array holds (:func:`prepare_seas`) as stale, so that the next
+    step copies them again: for whoever writes an env's seas."""
+    if scratch.shape[0] > _SEAS_OF:
+        scratch[_SEAS_OF] = 0.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -600,14 +600,15 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.nd
 @njit(cache=True, error_model="numpy")
 def _step_any(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
               obs: np.ndarray, out: np.ndarray, mask: np.ndarray, work: np.ndarray,
-              flags: np.ndarray, scratch: np.ndarray) -> None:
+              flags: np.ndarray, scratch: np.ndarray, stamp: float) -> None:
     # the widened plant step for blocks of the elastic cable wide enough for it, else row by
     # row; a block given no scratch (one of step_rows_parallel's) makes its own, only here
-    # where it needs one
+    # where it needs one; ``stamp``: the block's name for prepare_seas (0: none)
     if widens(cfg[E_P0:E_P0 + N_PLANT_PARAMS], ws.shape[0]):
         if scratch.shape[0] < scratch_size(waves.shape[1]):
             scratch = np.empty(scratch_size(waves.shape[1]))
-        _step_block(ws, cfg, waves, actions, obs, out, mask, work, flags, scratch)
+            stamp = 0.0
+        _step_block(ws, cfg, waves, actions, obs, out, mask, work, flags, scratch, stamp)
         return
     for b in range(ws.shape[0]):
         if mask[b]:
@@ -617,9 +618,11 @@ def _step_any(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
 @njit(cache=True, error_model="numpy")
 def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.ndarray,
                 obs: np.ndarray, out: np.ndarray, mask: np.ndarray, work: np.ndarray,
-                flags: np.ndarray, scratch: np.ndarray) -> None:
+                flags: np.ndarray, scratch: np.ndarray, stamp: float) -> None:
     """One control step of the rows of ``ws`` where ``mask`` is set (actions finite), with the
-    widened plant step's ``scratch`` (:func:`uavbuoy_gym.plant_batch.scratch_size` floats).
+    widened plant step's ``scratch`` (:func:`uavbuoy_gym.plant_batch.scratch_size` floats),
+    which holds the block ``stamp``'s seas from its last step unless they were forgotten
+    since (:func:`uavbuoy_gym.plant_batch.prepare_seas`).
 
     The physics substeps go through :mod:`uavbuoy_gym.plant_batch`, all rows at a time, the
     sea at their stages from its expansion about the control step where the sea has enough
@@ -641,7 +644,7 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
     u1c = work[nb:2 * nb]
     u2c = work[2 * nb:3 * nb]
     track = work[3 * nb:_WORK_ROWS * nb].reshape((7, nb))
-    prepare_seas(waves, p, scratch)
+    prepare_seas(waves, p, scratch, stamp)
     expand_seas(S, p, waves.shape[1], scratch, nsub * p[P_DT])
     active = flags[0:nb]
     failed = flags[nb:2 * nb]
@@ -671,7 +674,9 @@ def _step_block(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.
         for b in range(nb):
             if not active[b]:
                 continue
-            if not (all_finite(S[b]) and all_finite(Y[b])):
+            # the state and the outputs, adjacent in the row, as one contiguous slice: rows
+            # of S and Y are strided views to numba, whose loads the check gathered
+            if not all_finite(ws[b, W_S:W_Y + N_OUTPUTS]):
                 failed[b] = True
                 active[b] = False
                 continue
@@ -809,9 +814,10 @@ def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
     n = ws.shape[0]
     for lo in range(0, n, BLOCK_WIDTH):
         hi = min(lo + BLOCK_WIDTH, n)
+        # the block's stamp: its first row, which names it at every step
         _step_any(ws[lo:hi], cfg, waves[lo:hi], actions[lo:hi], obs[lo:hi], out[lo:hi],
                   mask[lo:hi], work[lo * _WORK_ROWS:hi * _WORK_ROWS], flags[2 * lo:2 * hi],
-                  scratch)
+                  scratch, lo + 1.0)
     return -1, _count_ended(out, mask)
 
 
@@ -1017,5 +1023,5 @@ def step_rows_parallel(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actio
         hi = (i + 1) * n // nblocks
         _step_any(ws[lo:hi], cfg, waves[lo:hi], actions[lo:hi], obs[lo:hi], out[lo:hi],
                   mask[lo:hi], work[lo * _WORK_ROWS:hi * _WORK_ROWS], flags[2 * lo:2 * hi],
-                  np.empty(0))
+                  np.empty(0), 0.0)
     return -1, _count_ended(out, mask)

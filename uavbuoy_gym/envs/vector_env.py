@@ -22,7 +22,7 @@ from uavbuoy_gym.envs import core
 from uavbuoy_gym.envs.config import make_config
 from uavbuoy_gym.envs.model import EnvModel
 from uavbuoy_gym.envs.reference import bind_update, load_reference_policy
-from uavbuoy_gym.plant_batch import scratch_size
+from uavbuoy_gym.plant_batch import forget_seas, scratch_size
 from uavbuoy_gym.scenario import ConfigError
 
 __all__ = ["UAVBuoyVectorEnv"]
@@ -163,6 +163,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
             if infos:
                 episodes.append(self.model.episode_info(sc))
         core.reset_rows(self._ws, self.model.cfg_vec, self._waves, self._obs, self._out, rows)
+        forget_seas(self._scratch)  # the next step copies the new seas into it
         if self._reference is not None:
             self._ref_state[rows] = 0.0
         return episodes
