@@ -295,7 +295,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         self._n_autoreset = ended
         if self._reference is not None:
             if defer_reference:
-                self._reference_waits = done
+                self._reference_waits = done.copy()  # restart clears the autoreset mask
             else:
                 self._update_reference(~done)
         return self._obs.copy(), rewards, terminated, truncated
