@@ -82,6 +82,13 @@ def _pid_update(obs, scales, columns, gains, states, out, ws, env_rows, cfg, i_t
                   i_thrust, i_pitch)
 
 
+def _compiled_for(observation: np.ndarray, state: np.ndarray) -> bool:
+    # the arrays the batch functions are bound to: contiguous float64, one row per env
+    return (observation.ndim == 2 and observation.dtype == np.float64
+            and observation.flags.c_contiguous and state.dtype == np.float64
+            and state.flags.c_contiguous)
+
+
 class ReferencePolicy:
     """A compiled control law acting on the env's observations."""
 
@@ -164,9 +171,7 @@ class ReferencePolicy:
         (configs/train/ppo_residual.yaml), where every call runs from cold caches, the env's
         reference update took 27-32 us through :meth:`commands` and the dispatch of
         :func:`~uavbuoy_gym.envs.core.show_reference`."""
-        if (self.rows is None or observation.ndim != 2 or observation.dtype != np.float64
-                or not observation.flags.c_contiguous or state.dtype != np.float64
-                or not state.flags.c_contiguous):
+        if self.rows is None or not _compiled_for(observation, state):
             return commands_call(self, observation, state)
         out = np.zeros((observation.shape[0], 8))
         args = (observation, self._scales, self._columns, self._packed, state, out)
@@ -183,9 +188,7 @@ class ReferencePolicy:
         arguments to unbox from cold caches in a training loop. None where the arrays are
         not the contiguous float64 ones it is compiled for (or the law has no ``update``):
         the env then binds the two calls."""
-        if (self.update is None or observation.ndim != 2 or observation.dtype != np.float64
-                or not observation.flags.c_contiguous or state.dtype != np.float64
-                or not state.flags.c_contiguous):
+        if self.update is None or not _compiled_for(observation, state):
             return None
         out = np.zeros((observation.shape[0], 8))
         args = (observation, self._scales, self._columns, self._packed, state, out, ws, rows,

@@ -93,9 +93,9 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         self._all = np.ones(num_envs, dtype=np.bool_)
         # the envs that started a new episode in the last step, and what they drew
         self._resetting = np.zeros(num_envs, dtype=np.bool_)
-        # the envs that ended in a step_arrays(same_step=True) whose reference update waits
-        # for restart (None: none waits)
-        self._reference_waits: np.ndarray | None = None
+        # a step_arrays(same_step=True) ended envs and left the reference update of those
+        # that go on (~self._autoreset, until restart clears it) to restart
+        self._reference_waits = False
         self._episodes: list[dict[str, Any]] = []
         use_threads = num_envs >= PARALLEL_THRESHOLD if threads is None else threads
         # blocks of rows for numba's threads (0: one thread, no parallel region)
@@ -203,7 +203,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
             self._update_reference(self._all)
         self._autoreset[:] = False
         self._n_autoreset = 0
-        self._reference_waits = None
+        self._reference_waits = False
         self.n_ended = 0
         self._was_reset = True
         infos = self._infos(self._all, np.zeros(self.num_envs, bool), np.zeros(self.num_envs, bool))
@@ -258,9 +258,9 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
             # the workspace holds no state yet: its zeros would end every env as a numerical
             # failure (0/0 in the cable direction)
             raise RuntimeError("call reset() before step()")
-        if self._reference_waits is not None:  # a same_step caller that did not restart
-            self._update_reference(~self._reference_waits)
-            self._reference_waits = None
+        if self._reference_waits:  # a same_step caller that did not restart
+            self._update_reference(~self._autoreset)
+            self._reference_waits = False
         resetting = self._autoreset.copy()
         src = self._kernel_actions(actions)
         np.logical_not(resetting, out=self._mask)
@@ -295,7 +295,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         self._n_autoreset = ended
         if self._reference is not None:
             if defer_reference:
-                self._reference_waits = done.copy()  # restart clears the autoreset mask
+                self._reference_waits = True
             else:
                 self._update_reference(~done)
         return self._obs.copy(), rewards, terminated, truncated
@@ -363,18 +363,16 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         """Start new episodes now in ``rows`` (bool mask), for same-step autoreset wrappers;
         returns the observations of all envs."""
         rows = np.asarray(rows, dtype=np.bool_)
-        waits = self._reference_waits
+        # after step_arrays(same_step=True) the envs that went on as well (the autoreset mask
+        # still holds the ended ones): one update of every env where all that ended restart
+        todo = rows | ~self._autoreset if self._reference_waits else rows
+        self._reference_waits = False
         if rows.any():
             self._start_episodes(rows, None, infos=False)
-            if self._reference is not None:
-                # after step_arrays(same_step=True): the envs that went on as well, in one
-                # update of every env where all that ended restart (the usual case)
-                self._update_reference(rows if waits is None else rows | ~waits)
             self._autoreset[rows] = False
             self._n_autoreset = int(np.count_nonzero(self._autoreset))
-        elif waits is not None:
-            self._update_reference(~waits)
-        self._reference_waits = None
+        if self._reference is not None:
+            self._update_reference(todo)
         return self._obs.copy()
 
     # --- infos -------------------------------------------------------------------------------
