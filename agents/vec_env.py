@@ -55,7 +55,6 @@ class NativeVecEnv(VecEnv):
         super().__init__(num_envs, self.venv.single_observation_space,
                          self.venv.single_action_space)
         self._actions: np.ndarray | None = None
-        self._cost_column = self.venv.output_column("cost")
         self._first_seed = seed
         self.episode_statistics = episode_statistics
         self.t_start = time.time()
@@ -92,10 +91,9 @@ class NativeVecEnv(VecEnv):
         # that ends some leaves the reference update to restart, once for every env
         obs, rewards, terminated, truncated = venv.step_arrays(self._actions, np.float32,
                                                                same_step=True)
-        # read from the outputs table: in a training loop every call of the step is
-        # measurable (it runs from cold caches)
-        infos: list[dict[str, Any]] = [
-            {"cost": c} for c in venv.outputs[:, self._cost_column].tolist()]
+        # the kernel's contiguous copy of the costs: in a training loop every call of the
+        # step is measurable (it runs from cold caches), a strided slice of the outputs too
+        infos: list[dict[str, Any]] = [{"cost": c} for c in venv.costs.tolist()]
         # n_ended: the kernel's count, cheaper than reducing the flags at every step
         if not venv.n_ended:
             return obs, rewards, terminated, infos

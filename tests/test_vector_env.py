@@ -213,10 +213,12 @@ def test_float32_actions_in_every_layout_step_as_float64_ones():
             _assert_same_step(env.step(a), want, k)
 
 
-def test_step_arrays_and_the_outputs_table_give_what_step_gives():
-    # the adapters' path: step_arrays (rewards in the dtype asked for) and the info entries
-    # read from the outputs table, against step() of an env seeded the same
-    a, b = UAVBuoyVectorEnv(3), UAVBuoyVectorEnv(3)
+@pytest.mark.parametrize("threads", [False, True])
+def test_step_arrays_and_the_outputs_table_give_what_step_gives(threads):
+    # the adapters' path: step_arrays (rewards in the dtype asked for; float32 from the
+    # kernel's report) and the info entries read from the outputs table and the report's
+    # costs, against step() of an env seeded the same; both kernels (serial, threads)
+    a, b = UAVBuoyVectorEnv(3), UAVBuoyVectorEnv(3, threads=threads)
     a.reset(seed=4)
     b.reset(seed=4)
     act = np.array([[-0.45, 0.0], [-0.4, 0.1], [-0.5, -0.1]])
@@ -228,6 +230,8 @@ def test_step_arrays_and_the_outputs_table_give_what_step_gives():
         assert np.array_equal(term, term2) and np.array_equal(trunc, trunc2)
         for key in ("cost", "tension", "V"):
             assert np.array_equal(b.outputs[:, b.output_column(key)], info[key]), key
+        assert b.costs.dtype == np.float32 and np.array_equal(b.costs, info["cost"])
+        assert b.costs.flags.c_contiguous
     with pytest.raises(KeyError, match=r"'tensoin' is not an info entry; allowed: .*tension"):
         b.output_column("tensoin")
     # the kernel bound to the env's arrays is bound again when it is unpickled

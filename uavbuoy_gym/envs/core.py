@@ -825,20 +825,48 @@ def step_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, actions: np.nd
 def packed_offsets(cfg: np.ndarray, n: int) -> tuple[int, int, int, int, int]:
     """Where the arrays of ``n`` envs start in their one float buffer (:func:`step_packed`,
     :func:`step_rows_packed`): the outputs (n x N_OUT) at 0, then the actions (n x 2), the
-    observations, the workspace rows, the step's work buffer (:func:`step_rows`) and the
-    seas (n x n_components x WAVE_COLUMNS), row after row. Returns the offsets of the
-    actions, observations, workspace, work buffer and seas; the sizes follow from ``cfg``
-    (its observation scales, its setpoint segments)."""
+    observations, the workspace rows, the step's work buffer (:func:`step_rows`), the
+    step's report (n floats, :func:`report_views`) and the seas (n x n_components x
+    WAVE_COLUMNS), row after row. Returns the offsets of the actions, observations,
+    workspace, work buffer and seas; the sizes follow from ``cfg`` (its observation scales,
+    its setpoint segments)."""
     n_obs = cfg.shape[0] - (E_PV0 + int(cfg[E_NPREV]))
     o_obs = n * (N_OUT + 2)
     o_ws = o_obs + n * n_obs
     o_work = o_ws + n * (W_SP + 2 * int(cfg[E_NSEG]))
-    return n * N_OUT, o_obs, o_ws, o_work, o_work + n * _WORK_ROWS
+    return n * N_OUT, o_obs, o_ws, o_work, o_work + n * (_WORK_ROWS + 1)
 
 
 def packed_size(cfg: np.ndarray, n: int, n_components: int) -> int:
     """Floats in the buffer of ``n`` envs whose seas have ``n_components``."""
     return packed_offsets(cfg, n)[4] + n * n_components * WAVE_COLUMNS
+
+
+@njit(cache=True, inline="always")
+def _report(buf: np.ndarray, cfg: np.ndarray, n: int) -> np.ndarray:
+    # the report's n floats (the last before the seas) as 2 n float32
+    o_sea = packed_offsets(cfg, n)[4]
+    return buf[o_sea - n:o_sea].view(np.float32)
+
+
+@njit(cache=True, inline="always")
+def _write_report(buf: np.ndarray, cfg: np.ndarray, n: int, out: np.ndarray) -> None:
+    # every row's reward and cost, as float32 (what SB3's VecEnv returns), into the report
+    report = _report(buf, cfg, n)
+    for b in range(n):
+        report[b] = out[b, O_REWARD]
+        report[n + b] = out[b, O_COST]
+
+
+def report_views(buf: np.ndarray, cfg: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The last step's rewards and costs (``info["cost"]``) of the ``n`` envs in a buffer of
+    :func:`step_rows_packed`, two contiguous float32 (n,) views the kernel writes after
+    every step (of the rows it did not step, their last values): what an SB3 adapter
+    returns costs one copy, where numpy's cast of the strided float64 column took 4 of the
+    49 us a step of 2 envs took in PPO (ppo_residual.yaml, AMD EPYC)."""
+    o_sea = packed_offsets(cfg, n)[4]
+    report = np.frombuffer(buf, dtype=np.float64)[o_sea - n:o_sea].view(np.float32)
+    return report[:n], report[n:]
 
 
 def packed_views(buf: Any, cfg: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
@@ -926,7 +954,8 @@ def step_rows_packed(buf: np.ndarray, bools: np.ndarray, cfg: np.ndarray,
     (:func:`packed_offsets`) and whose mask and flags are ``bools`` (n then 2 n entries), in
     the widened plant step's ``scratch``: ``ended``, or ``-1 - bad`` if row ``bad``'s action
     is not finite (nothing stepped). ``src``: the actions as float32 (n, 2), copied into the
-    buffer's first, or an empty float32 (0, 2) where the buffer holds them already.
+    buffer's first, or an empty float32 (0, 2) where the buffer holds them already. A step
+    writes its rewards and costs into the buffer's report as well (:func:`report_views`).
 
     In a training loop the step runs from caches the learner's update has emptied, and there
     unboxing nine arrays was most of the kernel call's fixed cost; numpy's cast of SB3's
@@ -939,7 +968,10 @@ def step_rows_packed(buf: np.ndarray, bools: np.ndarray, cfg: np.ndarray,
     _take_actions(actions, src)
     bad, ended = step_rows(ws, cfg, waves, actions, obs, out, bools[:n], work, bools[n:],
                            scratch)
-    return ended if bad < 0 else -1 - bad
+    if bad >= 0:
+        return -1 - bad
+    _write_report(buf, cfg, n, out)
+    return ended
 
 
 @njit(cache=True, error_model="numpy")
@@ -952,7 +984,10 @@ def step_rows_packed_parallel(buf: np.ndarray, bools: np.ndarray, cfg: np.ndarra
     _take_actions(actions, src)
     bad, ended = step_rows_parallel(ws, cfg, waves, actions, obs, out, bools[:n], work,
                                     bools[n:], nblocks)
-    return ended if bad < 0 else -1 - bad
+    if bad >= 0:
+        return -1 - bad
+    _write_report(buf, cfg, n, out)
+    return ended
 
 
 #: the type the vector env binds its step kernel's actions argument to: float32 (n, 2) in

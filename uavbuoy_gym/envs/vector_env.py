@@ -52,8 +52,8 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012
-    _BOUND = ("_out", "_act", "_obs", "_ws", "_waves", "_mask", "outputs", "_step_all",
-              "_no_actions", "_kernel", "_ref_update")
+    _BOUND = ("_out", "_act", "_obs", "_ws", "_waves", "_mask", "outputs", "costs",
+              "_rewards32", "_step_all", "_no_actions", "_kernel", "_ref_update")
 
     def __init__(self, num_envs: int, config: str | None = None, render_mode: str | None = None,
                  threads: bool | None = None, max_episode_steps: int | None = None,
@@ -84,6 +84,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
                                               self.scenario.n_components))
         self._bools = np.zeros(3 * num_envs, dtype=np.bool_)
         self._bools[:num_envs] = True  # the usual step steps every env
+        self._act_shape = (num_envs, 2)  # the actions' shape, not a new tuple at every step
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
         self._autoreset = np.zeros(num_envs, dtype=np.bool_)
         self._n_autoreset = 0  # how many of them are set
@@ -129,6 +130,10 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         #: them): the info entries, each in its :meth:`output_column`, and the reward
         #: and end flags
         self.outputs = self._out
+        #: the last step's ``info["cost"]`` of every env, float32 (read only, overwritten as
+        #: :attr:`outputs`), with the rewards as float32 beside it: the kernel's report
+        #: (core.report_views), contiguous, for adapters to copy
+        self._rewards32, self.costs = core.report_views(self._buf, self._cfg_vec, n)
         self._step_all = (self._buf, self._bools, self._cfg_vec,
                           *((self._blocks,) if self._blocks else (self._scratch,)))
         # the kernel's last argument: float32 actions that it copies in itself, or this
@@ -246,9 +251,18 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         # every env (_update_reference's usual step)
         if self._ref_update is not None:
             self._ref_update()
-        not_done = np.zeros(self.num_envs, dtype=np.bool_)
-        return (self._obs.copy(), self._out[:, core.O_REWARD].astype(reward_dtype), not_done,
-                not_done if same_step else np.zeros(self.num_envs, dtype=np.bool_))
+        # positional arguments: numpy's parsing of a dtype keyword costs about 1 us of cold
+        # code in a training loop
+        not_done = np.zeros(self.num_envs, bool)
+        return (self._obs.copy(), self._rewards(reward_dtype), not_done,
+                not_done if same_step else np.zeros(self.num_envs, bool))
+
+    def _rewards(self, dtype: type) -> np.ndarray:
+        # the last step's rewards as ``dtype``, a new array: float32 (SB3's) is a copy of the
+        # kernel's report (core.report_views), which costs less than numpy's cast
+        if dtype is np.float32:
+            return self._rewards32.copy()
+        return self._out[:, core.O_REWARD].astype(dtype)
 
     def _step_restarting(self, actions: np.ndarray, reward_dtype: type
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -282,7 +296,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
             bad = -1 - ended
             self.n_ended = 0
             raise ValueError(f"actions[{bad}] contains NaN or inf: {self._act[bad].tolist()}")
-        rewards = self._out[:, core.O_REWARD].astype(reward_dtype)
+        rewards = self._rewards(reward_dtype)
         terminated = self._out[:, core.O_TERMINATED] > 0.5
         truncated = self._out[:, core.O_TRUNCATED] > 0.5
         if resetting is not None:
@@ -306,7 +320,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
         # reads them through their strides, core.ACTIONS_TYPE); anything else goes through
         # _set_actions first
         if (type(actions) is np.ndarray and actions.dtype is _FLOAT32
-                and actions.shape == self._act.shape):
+                and actions.shape == self._act_shape):
             return actions
         self._set_actions(actions)
         return self._no_actions
@@ -319,7 +333,7 @@ class UAVBuoyVectorEnv(core.BoundKernel, VectorEnv):
             if shape is None:  # a list or other sequence
                 actions = np.asarray(actions, dtype=np.float64)
                 shape = actions.shape
-            if shape != self._act.shape:
+            if shape != self._act_shape:
                 raise ValueError
             self._act[:] = actions
         except (ValueError, TypeError):
