@@ -4,8 +4,11 @@ training speed with the native env against ``SubprocVecEnv``.
 Both sides are measured in the same run, alternately, and the ratio is what to read.
 
     python benchmarks/bench_vector_env.py [--sizes 1 64 1024 8192] [--ppo-steps 20000]
-        [--ppo-envs 8 16 64] [--subproc-max-envs 16]
+        [--ppo-envs 8 16 64] [--subproc-max-envs 16] [--rounds 1]
         [--ppo-settings sb3-defaults light configs/train/ppo_direct.yaml]
+
+``--rounds R`` repeats each PPO row R times, native then ``SubprocVecEnv`` in every round, and
+prints the medians with their ranges: on a shared host one round's ratio moves by a tenth.
 """
 
 from __future__ import annotations
@@ -125,6 +128,10 @@ def main() -> None:
                         help="SubprocVecEnv runs the rows up to this n_envs only: one process "
                              "per env, each about 430 MB with torch loaded (64 of them do not "
                              "fit in 24 GB)")
+    parser.add_argument("--rounds", type=int, default=1,
+                        help="PPO rows: rounds of native then SubprocVecEnv, interleaved; "
+                             "with more than one, each number is the median of the rounds "
+                             "with their range in brackets (the ratios per round)")
     parser.add_argument("--ppo-settings", nargs="+",
                         default=[SB3_DEFAULTS, LIGHT, "configs/train/ppo_direct.yaml"],
                         help=f"{SB3_DEFAULTS!r}, {LIGHT!r} or training configs (PPO) whose "
@@ -147,16 +154,40 @@ def main() -> None:
           "| PPO setting | n_envs | native steps/s | env share | SubprocVecEnv steps/s | "
           "env share | native / Subproc | env-free bound / Subproc |\n"
           "|---|---|---|---|---|---|---|---|")
+    if args.rounds < 1:
+        parser.error(f"--rounds: must be at least 1, got {args.rounds}")
     for setting in args.ppo_settings:
         for n in args.ppo_envs:
-            native, share = ppo_steps_per_s("native", n, args.ppo_steps, setting)
+            rows = [_ppo_round(n, args.ppo_steps, setting, n <= args.subproc_max_envs)
+                    for _ in range(args.rounds)]
+            native, share, sub, sub_share, ratio, bound = zip(*rows, strict=True)
+            cells = [_spread(native, "{:,.0f}"), _spread(share, "{:.1%}")]
             if n <= args.subproc_max_envs:
-                sub, sub_share = ppo_steps_per_s("subproc", n, args.ppo_steps, setting)
-                rest = (f"{sub:,.0f} | {sub_share:.1%} | {native / sub:.2f} | "
-                        f"{native / (1.0 - share) / sub:.2f}")
+                cells += [_spread(sub, "{:,.0f}"), _spread(sub_share, "{:.1%}"),
+                          _spread(ratio, "{:.2f}"), _spread(bound, "{:.2f}")]
             else:
-                rest = "- | - | - | -"
-            print(f"| {setting} | {n} | {native:,.0f} | {share:.1%} | {rest} |", flush=True)
+                cells += ["-"] * 4
+            print(f"| {setting} | {n} | {' | '.join(cells)} |", flush=True)
+
+
+def _ppo_round(n: int, steps: int, setting: str, subproc: bool
+               ) -> tuple[float, float, float, float, float, float]:
+    """One round of a PPO row: native steps/s and env share, then (if ``subproc``)
+    ``SubprocVecEnv``'s, the ratio and the env-free bound (NaN without)."""
+    native, share = ppo_steps_per_s("native", n, steps, setting)
+    if not subproc:
+        nan = float("nan")
+        return native, share, nan, nan, nan, nan
+    sub, sub_share = ppo_steps_per_s("subproc", n, steps, setting)
+    return native, share, sub, sub_share, native / sub, native / (1.0 - share) / sub
+
+
+def _spread(values: tuple[float, ...], fmt: str) -> str:
+    """One number as ``fmt``, or the median of several with their range."""
+    if len(values) == 1:
+        return fmt.format(values[0])
+    lo, mid, hi = np.min(values), np.median(values), np.max(values)
+    return f"{fmt.format(mid)} [{fmt.format(lo)}–{fmt.format(hi)}]"
 
 
 if __name__ == "__main__":
