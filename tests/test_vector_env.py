@@ -232,6 +232,16 @@ def test_step_arrays_and_the_outputs_table_give_what_step_gives(threads):
             assert np.array_equal(b.outputs[:, b.output_column(key)], info[key]), key
         assert b.costs.dtype == np.float32 and np.array_equal(b.costs, info["cost"])
         assert b.costs.flags.c_contiguous
+    # no thrust: env 0's cable goes slack (a cost, and the episode ends)
+    slack = np.array([[-1.0, 0.0], [-0.4, 0.1], [-0.5, -0.1]])
+    for _ in range(30):
+        _, rew, term, _, info = a.step(slack)
+        _, rew2, term2, _ = b.step_arrays(slack, np.float32)
+        assert np.array_equal(rew.astype(np.float32), rew2) and np.array_equal(term, term2)
+        assert np.array_equal(b.costs, info["cost"])
+        if term.any():
+            break
+    assert term[0] and b.costs[0] > 0.0
     with pytest.raises(KeyError, match=r"'tensoin' is not an info entry; allowed: .*tension"):
         b.output_column("tensoin")
     # the kernel bound to the env's arrays is bound again when it is unpickled
