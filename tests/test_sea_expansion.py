@@ -16,6 +16,7 @@ from uavbuoy_gym.sea import WAVE_AMPLITUDE, WAVE_K, WAVE_OMEGA, WAVE_PHASE, sea_
 from uavbuoy_gym.sea_expansion import (
     DISPLACEMENT_LIMIT,
     EXPANSION_SIZE,
+    LANES_SIZE,
     MIN_COMPONENTS,
     PHASE_LIMIT,
     X_ON,
@@ -81,6 +82,30 @@ def test_expansion_equals_the_exact_sums_within_its_limits(phase, displacement, 
             worst = max(worst, float(np.max(np.abs(got - want) / scale)))
     assert worst < bound
     assert worst > 0.0  # the expansion, not the exact sums, answered
+
+
+def test_lane_sums_are_the_scalar_sums():
+    """An expansion that carries its lanes (the single-state step's, EXPANSION_SIZE +
+    LANES_SIZE floats) answers with the vector sums (lane_sums), an expansion without them
+    with the scalar ones: the same numbers, at stages up to the limits and at several
+    references."""
+    waves, g, h = _sea()
+    rng = np.random.default_rng(5)
+    plain, laned = np.zeros(EXPANSION_SIZE), np.zeros(EXPANSION_SIZE + LANES_SIZE)
+    off_exact = 0  # stages where the expansion, not the exact sums, answered
+    for x0, dz0, t0 in [(0.0, 0.0, 0.0), (37.2, -0.3, 11.5), (250.0, 0.1, 30.0)]:
+        z0 = h + dz0
+        for m in (plain, laned):
+            expand_sea(m, waves, True, x0, z0, t0, h, CLEARANCE, g)
+        assert np.array_equal(laned[:EXPANSION_SIZE], plain)
+        assert np.any(laned[EXPANSION_SIZE:] != 0.0)
+        xs, zs, ts = _stages(rng, waves, x0, z0, t0, 100, PHASE_LIMIT, DISPLACEMENT_LIMIT)
+        for x, z, t in zip(xs, zs, ts, strict=True):
+            got = expanded_sea_point(laned, waves, 0.3, x, z, t, h, CLEARANCE, g)
+            want = expanded_sea_point(plain, waves, 0.3, x, z, t, h, CLEARANCE, g)
+            assert got == want, (x, z, t)
+            off_exact += got != sea_point(waves, 0.3, x, z, t, h, CLEARANCE)
+    assert off_exact > 100  # (elsewhere the two round to the same numbers)
 
 
 def test_stages_outside_the_limits_take_the_exact_sums():

@@ -42,15 +42,26 @@ the expansion as entries ``o + j * stride`` of a float array: one env's vector (
 :mod:`uavbuoy_gym.plant`) or one env's column of the widened step's scratch rows (stride
 ``BLOCK_WIDTH``, :mod:`uavbuoy_gym.plant_batch`), so that both compute the same numbers in
 the same order.
+
+Row by row (the single-state step), a stage's sums have nothing beside them to widen. There
+the expansion carries its moments a second time, laid out as four-lane vectors
+(:data:`LANES_SIZE`), and :func:`lane_sums` takes the four sums in the lanes of one vector,
+each lane's operations those of :func:`expansion_sums`. In both, the recurrence's 1/q sits
+in its factors and the term on c_(q-1) is an fma, so that the chain from one term to the
+next is one fma. Together these took the kernel of 2 envs under the residual agent's
+training settings from 22.6-22.9 us to 21.1-21.5 us warm (Zen 3); either alone gained
+nothing measurable.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from llvmlite import ir
 from numba import njit, types
-from numba.extending import overload
+from numba.core import cgutils
+from numba.extending import intrinsic, overload
 
-from uavbuoy_gym.elementary import exp, fmax, fmin, select, sincos
+from uavbuoy_gym.elementary import exp, fma, fmax, fmin, select, sincos
 from uavbuoy_gym.sea import (
     WAVE_AMPLITUDE,
     WAVE_DIRECTION,
@@ -64,9 +75,10 @@ from uavbuoy_gym.sea import (
 )
 
 __all__ = [
-    "DISPLACEMENT_LIMIT", "EXPANSION_SIZE", "MIN_COMPONENTS", "ORDER", "PHASE_LIMIT",
-    "expand_sea", "expanded_sea_point", "expansion_moments", "expansion_phasor",
-    "expansion_start", "expansion_sums", "expansion_usable", "sea_at", "stage_offsets",
+    "DISPLACEMENT_LIMIT", "EXPANSION_SIZE", "LANES_SIZE", "MIN_COMPONENTS", "ORDER",
+    "PHASE_LIMIT", "expand_sea", "expanded_sea_point", "expansion_moments",
+    "expansion_phasor", "expansion_start", "expansion_sums", "expansion_usable", "lane_sums",
+    "sea_at", "stage_offsets",
 ]
 
 #: the highest power of d omega kept (the recurrences' length)
@@ -95,6 +107,11 @@ X_NU = X_MU_IM + _N_MU
 X_NU_IM = X_NU + _N_NU
 #: floats of one env's expansion
 EXPANSION_SIZE = X_NU_IM + _N_NU
+#: floats of the moments laid out for :func:`lane_sums`, which an expansion of the
+#: single-state step carries after its EXPANSION_SIZE: for q = 0 .. ORDER the four-lane
+#: vectors A_q = (mu_im_q, mu_(q+2), nu_q, nu_im_q) and B_q = (mu_q, -mu_im_(q+2), -nu_im_q,
+#: nu_q), the factors of the four sums (zeta, slope, v_x, v_z) at term q
+LANES_SIZE = 8 * (ORDER + 1)
 
 
 @njit(cache=True, inline="always")
@@ -196,11 +213,17 @@ def _source_sums() -> str:
     for q in range(2, ORDER + 1):
         inv = repr(1.0 / q)
         lines += [
-            # q c_q = i dt c_(q-1) + 2 gamma c_(q-2); gamma = -i dx / g, and (dh - i dx) / g
-            f"    er = (gx * ei2 - dt * ei1) * {inv}",
-            f"    ei = (dt * er1 - gx * er2) * {inv}",
-            f"    wr = (gh * vr2 + gx * vi2 - dt * vi1) * {inv}",
-            f"    wi = (gh * vi2 - gx * vr2 + dt * vr1) * {inv}",
+            # q c_q = i dt c_(q-1) + 2 gamma c_(q-2); gamma = -i dx / g, and (dh - i dx) / g.
+            # The 1/q goes into the factors, which no term waits for, and the term on
+            # c_(q-1) is an fma: the chain from one c_q to the next is one fma (lane_sums
+            # takes the same steps in its lanes)
+            f"    dq = dt * {inv}",
+            f"    xq = gx * {inv}",
+            f"    hq = gh * {inv}",
+            "    er = fma(-dq, ei1, xq * ei2)",
+            "    ei = fma(dq, er1, -(xq * er2))",
+            "    wr = fma(-dq, vi1, hq * vr2 + xq * vi2)",
+            "    wi = fma(dq, vr1, hq * vi2 - xq * vr2)",
             f"    zeta += er * m[o + {X_MU_IM + q} * stride] + ei * m[o + {X_MU + q} * stride]",
             f"    slope += er * m[o + {X_MU + q + 2} * stride]"
             f" - ei * m[o + {X_MU_IM + q + 2} * stride]",
@@ -220,7 +243,7 @@ def _source_sums() -> str:
 
 
 def _compile(source: str, name: str):
-    namespace: dict = {}
+    namespace: dict = {"fma": fma}
     exec(compile(source, f"<uavbuoy_gym.sea_expansion.{name}>", "exec"), namespace)
     return njit(inline="always", error_model="numpy")(namespace[name])
 
@@ -232,6 +255,114 @@ dom)``, in that order (zeros for a component the sea does not have)."""
 
 
 expansion_sums = _compile(_source_sums(), "expansion_sums")
+
+
+@njit(cache=True, inline="always")
+def _write_lanes(m: np.ndarray) -> None:
+    # the moments as lane_sums reads them, after the expansion (LANES_SIZE)
+    for q in range(ORDER + 1):
+        j = EXPANSION_SIZE + 8 * q
+        m[j] = m[X_MU_IM + q]
+        m[j + 1] = m[X_MU + q + 2]
+        m[j + 2] = m[X_NU + q]
+        m[j + 3] = m[X_NU_IM + q]
+        m[j + 4] = m[X_MU + q]
+        m[j + 5] = -m[X_MU_IM + q + 2]
+        m[j + 6] = -m[X_NU_IM + q]
+        m[j + 7] = m[X_NU + q]
+
+
+def lane_sums(m: np.ndarray, dt: float, dx: float, dh: float,
+              gravity: float) -> tuple[float, float, float, float]:
+    """:func:`expansion_sums` of an expansion that carries its lanes (``m`` of at least
+    EXPANSION_SIZE + LANES_SIZE floats, stride 1; :func:`expand_sea` writes them), the four
+    sums in the four lanes of one vector: each term of the recurrences and of the sums is
+    then a few vector operations where it was sixteen scalar ones (the single-state step
+    evaluates the sums 40 times a control step, row by row, with nothing beside them to
+    widen). The same operations in the same order in every lane as the scalar sums, hence
+    the same numbers (a zero's sign aside, where one term is 0 x a moment). As Python
+    (NUMBA_DISABLE_JIT) it is :func:`expansion_sums`."""
+    return expansion_sums(m, 0, 1, dt, dx, dh, gravity)
+
+
+_V4 = ir.VectorType(ir.DoubleType(), 4)
+
+
+def _vec(builder: ir.IRBuilder, values: list) -> ir.Value:
+    v = ir.Constant(_V4, ir.Undefined)
+    for i, x in enumerate(values):
+        if isinstance(x, float):
+            x = ir.Constant(ir.DoubleType(), x)
+        v = builder.insert_element(v, x, ir.Constant(ir.IntType(32), i))
+    return v
+
+
+def _shuffle(builder: ir.IRBuilder, v: ir.Value, lanes: tuple[int, ...]) -> ir.Value:
+    mask = ir.Constant(ir.VectorType(ir.IntType(32), 4), [ir.Constant(ir.IntType(32), i)
+                                                          for i in lanes])
+    return builder.shuffle_vector(v, v, mask)
+
+
+@intrinsic
+def _lane_sums(typingctx, m, dt, dx, dh, gravity):
+    # (zeta, slope, v_x, v_z) before the Stokes drift and 1/g, as expansion_sums adds them:
+    # lanes (er, ei, wr, wi) of c_q for the elevation and the velocities; each lane's
+    # operations are the scalar sums' (_source_sums), term by term
+    if not (isinstance(m, types.Array) and m.ndim == 1 and m.layout == "C"
+            and m.dtype == types.float64):
+        return None
+    sig = types.UniTuple(types.float64, 4)(m, dt, dx, dh, gravity)
+
+    def codegen(context, builder, signature, args):
+        arr = context.make_array(signature.args[0])(context, builder, args[0])
+        i64 = ir.IntType(64)
+        base = builder.bitcast(builder.gep(arr.data, [ir.Constant(i64, EXPANSION_SIZE)]),
+                               _V4.as_pointer())
+
+        def lanes(k):  # A_q (k = 2 q) or B_q (k = 2 q + 1); align 8: the row's own
+            return builder.load(builder.gep(base, [ir.Constant(i64, k)]), align=8)
+
+        dtv, dxv, dhv, g = args[1:]
+        two = ir.Constant(ir.DoubleType(), 2.0)
+        gx = builder.fdiv(builder.fmul(two, dxv), g)
+        gh = builder.fdiv(builder.fmul(two, dhv), g)
+        ndt = builder.fsub(ir.Constant(ir.DoubleType(), -0.0), dtv)
+        ngx = builder.fsub(ir.Constant(ir.DoubleType(), -0.0), gx)
+        gv = _vec(builder, [0.0, 0.0, gh, gh])
+        xv = _vec(builder, [gx, ngx, gx, ngx])
+        tv = _vec(builder, [ndt, dtv, ndt, dtv])
+        dts = _vec(builder, [dtv] * 4)
+        # q = 0 and 1: c_0 = 1, c_1 = i dt
+        acc = builder.fadd(lanes(0), builder.fmul(dts, lanes(3)))
+        v2 = _vec(builder, [1.0, 0.0, 1.0, 0.0])
+        v1 = _vec(builder, [0.0, dtv, 0.0, dtv])
+        fma4 = cgutils.get_or_insert_function(builder.module, ir.FunctionType(_V4, [_V4] * 3),
+                                              "llvm.fma.v4f64")
+        for q in range(2, ORDER + 1):
+            inv = _vec(builder, [1.0 / q] * 4)
+            gq, xq, tq = (builder.fmul(f, inv) for f in (gv, xv, tv))
+            # lanes (0, 0, hq, hq) v2 + (xq, -xq, xq, -xq) swap(v2), then the fma on c_(q-1):
+            # expansion_sums' er, ei, wr, wi (0 x er2 + xq ei2 is xq ei2 to its zero's sign)
+            rest = builder.fadd(builder.fmul(gq, v2),
+                                builder.fmul(xq, _shuffle(builder, v2, (1, 0, 3, 2))))
+            v = builder.call(fma4, [tq, _shuffle(builder, v1, (1, 0, 3, 2)), rest])
+            terms = builder.fadd(builder.fmul(_shuffle(builder, v, (0, 0, 2, 2)), lanes(2 * q)),
+                                 builder.fmul(_shuffle(builder, v, (1, 1, 3, 3)),
+                                              lanes(2 * q + 1)))
+            acc = builder.fadd(acc, terms)
+            v2, v1 = v1, v
+        out = [builder.extract_element(acc, ir.Constant(ir.IntType(32), i)) for i in range(4)]
+        return context.make_tuple(builder, signature.return_type, out)
+
+    return sig, codegen
+
+
+@overload(lane_sums, inline="always")
+def _lane_sums_compiled(m, dt, dx, dh, gravity):
+    def sums(m, dt, dx, dh, gravity):
+        zeta, slope, vr, vi = _lane_sums(m, dt, dx, dh, gravity)
+        return zeta, m[X_STOKES] + vi, vr, slope / gravity
+    return sums
 expansion_sums.__doc__ = """The sea's sums at a stage ``dt`` (s), ``dx`` (m), ``dh`` (m) from
 the reference, from the expansion in ``m[o + j * stride]``, for ``gravity`` (m/s^2) the
 dispersion relation's: ``(zeta - H, v_x - U, v_z, slope)`` in m, m/s, m/s and - (the Stokes
@@ -241,7 +372,8 @@ drift included in v_x, not the current). Valid where :func:`expansion_usable` ho
 @njit(cache=True, inline="always")
 def expand_sea(m: np.ndarray, waves: np.ndarray, on: bool, x: float, z: float, t: float,
                mean_level: float, clearance: float, gravity: float) -> None:
-    """One env's expansion ``m`` (:data:`EXPANSION_SIZE` floats) of the packed sea ``waves``
+    """One env's expansion ``m`` (:data:`EXPANSION_SIZE` floats, or with the lanes of
+    :func:`lane_sums` after them :data:`LANES_SIZE` more) of the packed sea ``waves``
     about ``x`` (m), the absolute height ``z`` (m) and ``t`` (s), the height capped as
     :func:`uavbuoy_gym.sea.sea_point` caps it with ``clearance``; off (exact sums at every
     stage) unless ``on`` and the sea has at least :data:`MIN_COMPONENTS` components."""
@@ -260,6 +392,8 @@ def expand_sea(m: np.ndarray, waves: np.ndarray, on: bool, x: float, z: float, t
         a3, b3, c3, d3, e3 = _phasor_of(m, waves, first + 3, gravity)
         expansion_moments(m, 0, 1, a0, b0, c0, d0, e0, a1, b1, c1, d1, e1, a2, b2, c2, d2, e2,
                           a3, b3, c3, d3, e3)
+    if m.shape[0] >= EXPANSION_SIZE + LANES_SIZE:
+        _write_lanes(m)
 
 
 @njit(cache=True, inline="always")
@@ -294,7 +428,10 @@ def _from_expansion(m: np.ndarray, x: float, z: float, t: float, mean_level: flo
     # sums at each made its code so much larger that the single env's step, of a sea that
     # never takes them, slowed by a tenth
     dt, dx, dh = stage_offsets(m, 0, 1, x, z, t, mean_level)
-    zeta, vx, vz, slope = expansion_sums(m, 0, 1, dt, dx, dh, gravity)
+    if m.shape[0] >= EXPANSION_SIZE + LANES_SIZE:  # the single-state step's: its lanes
+        zeta, vx, vz, slope = lane_sums(m, dt, dx, dh, gravity)
+    else:
+        zeta, vx, vz, slope = expansion_sums(m, 0, 1, dt, dx, dh, gravity)
     return expansion_usable(m, 0, 1, dt, dx, dh), zeta, vx, vz, slope
 
 

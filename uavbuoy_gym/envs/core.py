@@ -101,7 +101,7 @@ from uavbuoy_gym.plant_batch import (
     widens,
 )
 from uavbuoy_gym.sea import WAVE_COLUMNS, crest_height, surface_elevation
-from uavbuoy_gym.sea_expansion import EXPANSION_SIZE, X_ON
+from uavbuoy_gym.sea_expansion import EXPANSION_SIZE, LANES_SIZE, X_ON
 from uavbuoy_gym.setpoint import setpoint_rate_sum, setpoint_sum, write_jumps
 
 # --- workspace row -----------------------------------------------------------------------
@@ -135,8 +135,9 @@ W_ZREF = W_CUR + 1  # UAV height reference above the mean level (m)
 W_SPOFF = W_ZREF + 1  # setpoint offset (m/s)
 W_REF = W_SPOFF + 1  # residual mode: the reference policy's thrust (N) and pitch (rad) commands
 W_CMD = W_REF + 2  # the commands applied in the last step (N; rad or N m)
-W_EX = W_CMD + 2  # the control step's sea expansion (the single-state step's; EXPANSION_SIZE)
-W_SP = W_EX + EXPANSION_SIZE  # setpoint (time, jump) pairs follow
+W_EX = W_CMD + 2  # the control step's sea expansion (the single-state step's), with its lanes
+_W_EX_END = W_EX + EXPANSION_SIZE + LANES_SIZE
+W_SP = _W_EX_END  # setpoint (time, jump) pairs follow
 
 
 def workspace_width(n_segments: int) -> int:
@@ -439,7 +440,7 @@ def reset_rows(ws: np.ndarray, cfg: np.ndarray, waves: np.ndarray, obs: np.ndarr
         acc[A_MIN_T] = np.inf
         acc[A_MAX_T] = -np.inf
         acc[A_MIN_IMM] = np.inf
-        ex = row[W_EX:W_EX + EXPANSION_SIZE]
+        ex = row[W_EX:_W_EX_END]
         ex[X_ON] = 0.0  # the exact sea at an episode's start
         plant_outputs(row[W_S:W_S + N_STATE], p, waves[b], row[W_CUR], row[W_Y:W_Y + N_OUTPUTS],
                       True, ex)
@@ -582,7 +583,7 @@ def _step_row(row: np.ndarray, cfg: np.ndarray, waves: np.ndarray, action: np.nd
     failed = False
     top = _crest_top(waves, p)
     nsub = int(cfg[E_NSUB])
-    ex = row[W_EX:W_EX + EXPANSION_SIZE]
+    ex = row[W_EX:_W_EX_END]
     start_expansion(ex, s, p, waves, nsub * p[P_DT])
     for _ in range(nsub):
         u2c = _torque_command(row, cfg, g)
