@@ -7,9 +7,9 @@ records the object of every library the step loads, steps the env's kernel in a 
 under ``perf record -e cpu-clock`` (a software clock: no hardware counters needed), and
 prints the share of the samples in each function, then the hottest 256-byte ranges of the
 functions asked for with ``--detail`` (offsets into their library's code, to read with
-``objdump -d --start-address``; ``--keep DIR`` keeps the objects). ``--cold`` puts a forward
-pass of a PPO policy network between steps, as a training loop's rollout does; the time a
-step printed is then the kernel's alone.
+``objdump -d --start-address``; ``--keep DIR`` keeps the objects). ``--cold`` puts
+``bench_training_step.learner_update`` (a stand-in for PPO's work between two env steps)
+between steps; the time a step printed is then the kernel's alone.
 
 Needs Linux ``perf`` (with ``perf_event_paranoid`` allowing it) and binutils (``objdump``,
 ``nm``, ``readelf``). The numba cache must hold the kernel already (run the env once): the
@@ -31,7 +31,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numba
@@ -113,24 +112,6 @@ def _demangle(symbol: str) -> str:
     return ".".join(p for p in parts if p != "cpython") + marker
 
 
-def _policy_forward(venv: object) -> Callable[[], object]:
-    # a forward pass of SB3's default MlpPolicy shape ([64, 64], tanh) on the batch of
-    # observations, without gradients, one torch thread (as the PPO benchmarks run)
-    import torch
-
-    torch.set_num_threads(1)
-    n_obs = venv.single_observation_space.shape[0]
-    net = torch.nn.Sequential(torch.nn.Linear(n_obs, 64), torch.nn.Tanh(),
-                              torch.nn.Linear(64, 64), torch.nn.Tanh(), torch.nn.Linear(64, 2))
-    x = torch.zeros(venv.num_envs, n_obs)
-
-    def forward() -> object:
-        with torch.no_grad():
-            return net(x)
-
-    return forward
-
-
 def main() -> None:
     """Profile the kernel and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -142,9 +123,9 @@ def main() -> None:
                         help="functions (substrings of their names) to list hot ranges of")
     parser.add_argument("--keep", help="directory to keep the libraries' objects in")
     parser.add_argument("--cold", action="store_true",
-                        help="between two steps, a forward pass of PPO's default policy "
-                             "network (two layers of 64, one torch thread), as a rollout "
-                             "makes: the kernel from the caches a training loop leaves it")
+                        help="between two steps, bench_training_step's stand-in learner "
+                             "update (PPO's policy network, one torch thread): the kernel "
+                             "from the caches a training loop leaves it")
     args = parser.parse_args()
     perf = _tool("perf")
     codegen.JITCodeLibrary._unserialize = classmethod(_record)
@@ -175,7 +156,13 @@ def main() -> None:
     recorder = subprocess.Popen([perf, "record", "-F", "10000", "-e", "cpu-clock", "-p",
                                  str(os.getpid()), "-o", str(data)],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    forward = _policy_forward(venv) if args.cold else None
+    forward = None
+    if args.cold:
+        import torch
+        from bench_training_step import learner_update
+
+        torch.set_num_threads(1)
+        forward = learner_update(venv.num_envs, venv.single_observation_space.shape[0])
     time.sleep(1.0)
     spent = 0.0
     for _ in range(args.steps):
@@ -211,7 +198,7 @@ def main() -> None:
             by_range[(function, offset // 256 * 256)] += 1
     for key, value in machine_description().items():
         print(f"{key}: {value}")
-    between = ", a policy forward pass between steps" if args.cold else ""
+    between = ", a learner update between steps" if args.cold else ""
     print(f"\n{args.config}, {args.envs} envs, one thread{between}: {per_step * 1e6:.1f} us "
           f"a step under perf; {total} samples in numba's code\n\n| share | function |\n"
           "|---|---|")

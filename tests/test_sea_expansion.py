@@ -106,6 +106,14 @@ def test_lane_sums_are_the_scalar_sums():
             assert got == want, (x, z, t)
             off_exact += got != sea_point(waves, 0.3, x, z, t, h, CLEARANCE)
     assert off_exact > 100  # (elsewhere the two round to the same numbers)
+    # the lanes are what answers: moments changed in them alone change the sums (at the
+    # last reference itself, a stage the expansion takes)
+    want = expanded_sea_point(plain, waves, 0.3, x0, z0, t0, h, CLEARANCE, g)
+    assert expanded_sea_point(laned, waves, 0.3, x0, z0, t0, h, CLEARANCE, g) == want
+    laned[EXPANSION_SIZE:] *= 2.0
+    doubled = expanded_sea_point(laned, waves, 0.3, x0, z0, t0, h, CLEARANCE, g)
+    assert doubled[0] - h == pytest.approx(2.0 * (want[0] - h), rel=1e-12)
+    assert doubled[2] == pytest.approx(2.0 * want[2], rel=1e-12)
 
 
 def test_stages_outside_the_limits_take_the_exact_sums():

@@ -865,8 +865,7 @@ def report_views(buf: np.ndarray, cfg: np.ndarray, n: int) -> tuple[np.ndarray, 
     every step (of the rows it did not step, their last values): what an SB3 adapter
     returns costs one copy, where numpy's cast of the strided float64 column took 4 of the
     49 us a step of 2 envs took in PPO (ppo_residual.yaml, AMD EPYC)."""
-    o_sea = packed_offsets(cfg, n)[4]
-    report = np.frombuffer(buf, dtype=np.float64)[o_sea - n:o_sea].view(np.float32)
+    report = _report(np.frombuffer(buf, dtype=np.float64), cfg, n)
     return report[:n], report[n:]
 
 
